@@ -26,13 +26,16 @@ def test_flutter_onset_closed_forms() -> None:
 def test_ramp_through_flutter_reports_cause_and_latency() -> None:
     ramp = {"kind": "ramp", "start_m_s": V_FLUTTER - 4.0, "end_m_s": V_FLUTTER + 4.0,
             "ramp_start_s": 0.5, "ramp_end_s": 4.5}  # 2 m/s per s: crosses V_flutter at 2.5 s
-    cfg = toy_session(V_FLUTTER, controller=False, duration_s=6.0, gust_rms_rad=0.005, airspeed=ramp)
+    # limit 20 mm: the toy's stationary gust response near flutter stays below it (at 10 mm it reached the
+    # limit at the crossing itself), so the diverging response is what deploys
+    cfg = toy_session(V_FLUTTER, controller=False, duration_s=6.0, gust_rms_rad=0.005, airspeed=ramp,
+                      limit_m=0.02)
     s = run_session(cfg, "inproc")
-    assert s["stopper_deployed"] and s["stopper_cause"] == "displacement_limit"
+    assert s["stopper_deployed"] and s["stopper_cause"] == "growth"
     latency = s["detection_latency_s"]
     # onset from the independent flutter speed; model_safety_config refines to 0.01 m/s (0.005 s here)
     assert latency == pytest.approx(s["stopper_deployed_at_s"] - 2.5, abs=0.01)
-    assert latency > 0.0  # growth takes time to reach the displacement limit
+    assert latency > 0.0  # growth takes time to be seen
 
 
 def test_no_deploy_gives_nulls() -> None:

@@ -75,6 +75,39 @@ def test_bringup_parameters_validate_against_node_schemas(node: str) -> None:
     validate(params, load_node_module(node).PARAMETERS, node)  # raises ConfigError on a bad key/value
 
 
+# launch-only keys of the bringup YAML (no session equivalent)
+_LAUNCH_ONLY = {"plant_sim": {"wait_for_command_s"}, "controller": {"compensator"}, "stopper": set()}
+
+
+def _leaves(d: dict, prefix: str = "") -> dict[str, object]:
+    out: dict[str, object] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_leaves(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
+@pytest.mark.parametrize("node", list(NODE_PKGS.values()))
+def test_bringup_parameters_equal_the_default_session(node: str) -> None:
+    """`ros2 launch wingtunnel_bringup session.launch.py` runs the same session as `wingtunnel session`: every
+    value in the bringup YAML equals the node parameter the default session gives (a 10x smaller gust there
+    was a bug)."""
+    from wingtunnel.config.session import load_session, node_parameters
+    from wingtunnel.nodes.models import laser_names
+
+    cfg = load_session()
+    expected = _leaves(node_parameters(cfg, laser_names(cfg["model"], cfg["model_overrides"]))[node])
+    given = _leaves(load_ros_params(PARAMS, node))
+    for key, value in given.items():
+        if key.split(".")[0] in _LAUNCH_ONLY[node]:
+            continue
+        assert key in expected, f"{node}.{key} is not a parameter of the default session"
+        same = value == pytest.approx(expected[key]) if isinstance(value, float) else value == expected[key]
+        assert same, f"{node}.{key}: bringup {value!r} != session {expected[key]!r}"
+
+
 def test_launch_file_starts_the_three_nodes_with_the_yaml() -> None:
     text = (SRC / "wingtunnel_bringup" / "launch" / "session.launch.py").read_text()
     tree = ast.parse(text)

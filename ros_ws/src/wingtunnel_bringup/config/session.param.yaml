@@ -17,7 +17,7 @@ plant_sim:
       airspeed_m_s: 57.0
     gust:
       type: white
-      rms_rad: 0.00017453292519943296
+      rms_rad: 0.0017453292519943296
       seed: 2
     speed_down_rate_m_s2: 5.0
     stopper_travel_time_s: 0.1
@@ -29,9 +29,8 @@ controller:
     actuators: [piezo_inboard, piezo_outboard]
     model: wing-baseline
     initial_airspeed_m_s: 57.0
-    gust_rms_rad: 0.00017453292519943296
+    gust_rms_rad: 0.0017453292519943296
 stopper:
   ros__parameters:
-    displacement_limit_m: 0.02
-    persistence_samples: 5
+    logic: supervisor           # every trigger of docs/safety.md; the displacement limit is the safety default
     speed_down_target_m_s: 0.0

@@ -16,6 +16,7 @@ from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.models import laser_names
 from wingtunnel.nodes.timing import LoopTimer
 from wingtunnel.safety.logic import DeployDecision, StopperLogic, StopperLogicConfig
+from wingtunnel.safety.schema import validate_safety_config
 from wingtunnel.transport.port import Node
 
 __all__ = ["NODE_NAME", "PARAMETERS", "StopperNode", "StopperPorts", "setup"]
@@ -27,15 +28,33 @@ PARAMETERS: tuple[Field, ...] = (
     Field("model", str, "wing-baseline", doc="model whose lasers are used when sensors is empty"),
     Field("model_overrides", dict, {}, doc="model overrides"),
     Field("monitored_sensors", "list", [], item=str, doc="sensors checked against the limit (empty: all)"),
-    Field("displacement_limit_m", float, 0.02, gt=0, le=1, doc="deploy when |displacement| exceeds this"),
-    Field("persistence_samples", int, 5, ge=1, le=100_000, doc="consecutive readings over the limit"),
+    Field(
+        "displacement_limit_m",
+        float,
+        None,
+        gt=0,
+        le=1,
+        nullable=True,
+        doc="deploy when |displacement| exceeds this (null: the safety schema's displacement.limit_m)",
+    ),
+    Field(
+        "persistence_samples",
+        int,
+        None,
+        ge=1,
+        le=100_000,
+        nullable=True,
+        doc="consecutive readings over the limit (null: the safety schema's "
+        "displacement.persistence_samples)",
+    ),
     Field("speed_down_target_m_s", float, 0.0, ge=0, le=200, doc="airspeed requested on deploy"),
     Field(
         "logic",
         str,
-        "v1",
-        choices=("v1", "supervisor"),
-        doc="v1: displacement limit (safety/logic.py); supervisor: the safety package's Supervisor",
+        "supervisor",
+        choices=("supervisor", "v1"),
+        doc="supervisor: the safety package's Supervisor (every trigger); v1: the first version, "
+        "displacement limit and manual only (safety/logic.py, kept to replay bags recorded with it)",
     ),
     Field("safety", dict, {}, doc="supervisor: configuration overrides (safety schema keys)"),
     Field("tick_period_s", float, 0.001, gt=0, le=1, doc="supervisor: watchdog tick period"),
@@ -95,10 +114,12 @@ class StopperNode:
     def __init__(self, node: Node, params: dict[str, Any]) -> None:
         self.node = node
         self.p = params
+        d = validate_safety_config({})["displacement"]
+        limit, persist = params["displacement_limit_m"], params["persistence_samples"]
         self.logic = StopperLogic(
             StopperLogicConfig(
-                displacement_limit_m=params["displacement_limit_m"],
-                persistence_samples=params["persistence_samples"],
+                displacement_limit_m=d["limit_m"] if limit is None else limit,
+                persistence_samples=d["persistence_samples"] if persist is None else persist,
                 monitored_sensors=tuple(params["monitored_sensors"]),
                 speed_down_target_m_s=params["speed_down_target_m_s"],
             )

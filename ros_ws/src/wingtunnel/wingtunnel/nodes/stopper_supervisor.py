@@ -43,6 +43,8 @@ def supervisor_config(params: dict[str, Any], sensors: list[str]) -> dict[str, A
         load_node_model(params["model"], params["model_overrides"]), limit_m=params["displacement_limit_m"]
     )
     cfg["sensors"] = list(sensors)
+    if params["persistence_samples"] is not None:
+        cfg.setdefault("displacement", {})["persistence_samples"] = params["persistence_samples"]
     growth = cfg.setdefault("growth", {})
     growth["sensors"] = [s for s in growth.get("sensors", sensors) if s in sensors] or list(sensors)
     cfg.setdefault("speed_down", {})["target_airspeed_m_s"] = params["speed_down_target_m_s"]

@@ -68,7 +68,7 @@ def run_case(
     controller: Controller | None = None,
     controller_update: Callable[[float, float], None] | None = None,
     controller_rate_hz: float = 500.0,
-    limit_m: float = 0.02,
+    limit_m: float | None = None,
     act_on_deploy: bool = True,
     laser_rate_hz: float = 1000.0,
     airspeed_step_m_s: float = 0.25,
@@ -95,6 +95,9 @@ def run_case(
         ``None``: controller off (no commands, reported off).
     controller_update
         Called with ``(airspeed_m_s, stopper_position)`` before each controller step (gain schedule).
+    limit_m
+        Displacement of the *true* tip response reported as ``limit_crossed_s`` (default: the supervisor's
+        ``displacement.limit_m``).
     act_on_deploy
         Pass the deploy command and the speed-down request to the plant.
     sensor_fault
@@ -115,6 +118,8 @@ def run_case(
     cfg = dict(safety or {})
     cfg["sensors"] = names
     sup = Supervisor(cfg)
+    if limit_m is None:
+        limit_m = float(sup.config["displacement"]["limit_m"])
     ranges = [(s.min_range_m, s.max_range_m) for s in sim.lasers]
     tip_rows = [names.index(n) for n in sim.tip_names]
     n_l = len(names)

@@ -41,7 +41,14 @@ def _unique_names(names: list[str]) -> str | None:
 
 _DISPLACEMENT = (
     Field("enabled", bool, True, doc="displacement-limit trigger on"),
-    Field("limit_m", float, 0.02, gt=0, doc="|tip displacement| limit"),
+    Field(
+        "limit_m",
+        float,
+        0.04,
+        gt=0,
+        doc="|displacement| limit (0.04 m: the lasers' +/-50 mm range less the growth during a deploy up to "
+        "1.10 x the stowed flutter speed, safety/headroom.py)",
+    ),
     Field(
         "persistence_samples",
         int,
