@@ -36,6 +36,9 @@ def test_dds_lqg_on_bounded_above_flutter_and_off_deploys(domain_id: int) -> Non
     assert on["backend"] == "dds"
     assert on["duration_s"] == pytest.approx(4.0, abs=0.01)
     assert not on["stopper_deployed"]
+    # no trigger at all, also not before the first command (the plant holds t = 0 without publishing the
+    # airspeed) or after the run (the plant's process exiting is not a sensor dropout): both deployed once
+    assert on["nodes"]["stopper"]["events"] == [] and on["nodes"]["stopper"]["run_over"]
     assert on["max_tip_displacement_m"] < 0.01
     c = on["controller"]
     assert c["rate_hz"] > 300.0 and c["latency_p99_us"] > 0.0  # a real loop with real (nonzero) latency
@@ -93,7 +96,9 @@ def test_dds_controller_killed_and_restarted(tmp_path: Path, domain_id: int) -> 
     assert plant["finished"] and plant["sim_time_s"] == pytest.approx(8.0, abs=0.01)
     assert plant["command_dropouts"] >= 1 and plant["command_gap_max_ms"] > 500.0  # reported, kept running
     stopper = json.loads((tmp_path / "stopper.summary.json").read_text())
-    assert stopper["readings"] > 0 and not stopper["deployed"]
+    # the supervisor's controller watchdog saw the gap and deployed (harmless below flutter); the wing above
+    # flutter with the same kill is tests/safety/test_e2e_dds.py
+    assert stopper["readings"] > 0 and stopper["deployed"] and stopper["cause"] == "controller_timeout"
     ctl2 = json.loads((tmp_path / "controller2.summary.json").read_text())
     assert ctl2["commands"] > 100 and ctl2["received"] > 0
     assert not (tmp_path / "controller.summary.json").exists()  # SIGKILL: no summary from the first one

@@ -101,3 +101,25 @@ def test_manual_deploy_through_trigger_service() -> None:
     assert not again.success
     assert stop.summary()["cause"] == "manual"
     assert math.isfinite(plant.summary()["max_tip_displacement_m"])
+
+
+def test_a_late_plant_tick_delivers_every_sample_stamped_at_its_instant() -> None:
+    """A wall-clock plant whose timer runs late (a missed deadline) publishes every laser sample it passed,
+    each stamped with its own sample instant; before the fix it published one sample per tick, stamped with
+    the tick time, and the skipped samples were lost (the safety monitor saw gaps)."""
+    be = InprocBackend()
+    cfg = toy_session(V_TEST, duration_s=2.0, controller=False)
+    from wingtunnel.config.session import node_parameters
+
+    params = node_parameters(cfg)["plant_sim"]
+    node = be.create_node(plant_sim.NODE_NAME, parameters=params)
+    plant = plant_sim.setup(node, node.declare_parameters(plant_sim.PARAMETERS))
+    stamps: list[int] = []
+    _, frame, ls, var = plant._laser_out[0]
+    plant._laser_out[0] = (lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
+                           frame, ls, var)
+    for t_ms in (1, 2, 6, 7, 7.4, 8):  # tick at 6 ms is 3 periods late; 7.4 ms: early, no sample instant
+        be._now = round(t_ms * 1e6)
+        plant._on_timer()
+    assert stamps == [k * 1_000_000 for k in range(1, 9)]
+    assert plant.sim.t_ns == 8_000_000 and plant.counts["sim_lag_steps"] == 0

@@ -88,21 +88,35 @@ def test_estimate_is_nan_until_window_full_and_out_of_band() -> None:
     assert math.isnan(est2.estimate()[0])
 
 
-def test_decimator_blocks_and_gaps() -> None:
+def test_decimator_blocks_holds_short_losses_and_flags_long_ones() -> None:
     d = Decimator(5)
     out = [d.push(k, float(k), True) for k in range(10)]
     assert out == [False] * 4 + [True] + [False] * 4 + [True]
     assert d.value == pytest.approx(np.mean(np.arange(5, 10)))
     d.gap = False
-    # sample 12 missing: block 10..14 gives no value and a gap
-    res = [d.push(k, 1.0, True) for k in (10, 11, 13, 14)]
-    assert res == [False] * 4 and d.gap
-    d.gap = False
-    # an invalid sample spoils its block; duplicates are ignored
+    # sample 12 lost: held at sample 11's value
+    res = [d.push(k, float(k), True) for k in (10, 11, 13, 14)]
+    assert res == [False] * 3 + [True] and not d.gap
+    assert d.value == pytest.approx((10 + 11 + 11 + 13 + 14) / 5)
+    # an invalid sample (17) is bridged the same way; duplicates are ignored
     res = [d.push(k, 1.0, k != 17) for k in (15, 16, 16, 17, 18, 19)]
-    assert not any(res) and d.gap
+    assert res[-1] and d.value == 1.0 and not d.gap and d.held == 2
+    # a loss crossing a block boundary: 23..26 lost (4 = max_hold), the block 20..24 ends on a held sample
+    res = [d.push(k, 2.0, True) for k in (20, 21, 22, 27, 28, 29)]
+    assert res == [False, False, False, True, False, True] and not d.gap
+    # 5 lost (30..34, the whole block): a gap; the next block is whole again
+    res = [d.push(k, 3.0, True) for k in range(35, 45)]
+    assert d.gap and res == ([False] * 4 + [True]) * 2 and d.value == 3.0
     d.gap = False
-    assert [d.push(k, 2.0, True) for k in range(20, 25)][-1] and d.value == 2.0 and not d.gap
+    # 7 lost (45..51): resuming mid-block at 52, that block gives no value, the next is whole
+    res = [d.push(k, 4.0, True) for k in range(52, 60)]
+    assert d.gap and res == [False] * 7 + [True] and d.value == 4.0
+
+
+def test_decimator_without_holding_flags_every_loss() -> None:
+    d = Decimator(5, max_hold=0)
+    res = [d.push(k, 1.0, True) for k in (0, 1, 2, 4, 5, 6, 7, 8, 9)]
+    assert d.gap and res[-1] and not any(res[:-1])
 
 
 def test_dropouts_do_not_corrupt_the_estimate() -> None:

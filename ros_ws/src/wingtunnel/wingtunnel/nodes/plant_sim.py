@@ -7,8 +7,10 @@ Publishes (see :mod:`wingtunnel.msgs.topics`): ``/wing/laser/<sensor>`` Range at
 
 One timer at the sensor period; each tick advances the simulator by however many internal steps are due on
 the node clock (exactly ``sensor_period_ns / dt_ns`` on inproc; on a wall clock a late tick catches up, up to
-``max_catchup_steps``, and the steps it could not take are counted as ``sim_lag_steps``), then samples the
-lasers. Message stamps are the node clock at the sample.
+``max_catchup_steps``, and the steps it could not take are counted as ``sim_lag_steps``) and publishes the
+lasers at every sample instant it passed. Message stamps are the node clock at the simulated instant of the
+sample (the start time plus the simulated time), not the time the tick ran: a late tick delivers its
+samples late, none is lost.
 """
 
 from __future__ import annotations
@@ -164,7 +166,8 @@ PARAMETERS: tuple[Field, ...] = (
         0.0,
         ge=0,
         le=600,
-        doc="hold the simulation at t=0 until the first /wing/command arrives, at most this long",
+        doc="hold the simulation at t=0 until the first /wing/command arrives, at most this long (lasers are "
+        "published while holding, the airspeed only from the start)",
     ),
     Field("command_timeout_s", float, 0.05, gt=0, le=60, doc="command gap reported as a controller dropout"),
 )
@@ -342,8 +345,10 @@ class PlantSimNode:
         self._in_dropout = False
         self.stopper_command_s: float | None = None
         self.speed_request_s: float | None = None
-        self._tick = 0
+        self._tick = 0  # samples published
+        self._steps_per_sample = params["sensor_period_ns"] // params["dt_ns"]
         self._diag_every = max(1, round(params["diagnostics_period_s"] * 1e9 / period_ns))
+        self._next_diag = self._diag_every
         dur = params["duration_s"]
         self._end_ns: int | None = round(dur * 1e9) if dur > 0 else None
         self._cmd_timeout_ns = params["command_timeout_s"] * 1e9
@@ -400,14 +405,27 @@ class PlantSimNode:
             elif self._last_cmd_ns is not None or waited >= self.p["wait_for_command_s"] * 1e9:
                 self.t_start_ns = now
                 node.log("info", "simulation started" + ("" if self._last_cmd_ns else " (no command yet)"))
-        if self.t_start_ns is not None and not self.finished:
-            due = (now - self.t_start_ns) // s.dt_ns - s.steps - self.counts["sim_lag_steps"]
+        t0 = self.t_start_ns
+        n_pub = 0
+        if t0 is None:
+            # holding at t = 0: the frozen readings, stamped now (the controller's first command needs them)
+            n_pub += self._publish_sample(now, running=False)
+        elif not self.finished:
+            lag = self.counts["sim_lag_steps"]
+            due = (now - t0) // s.dt_ns - s.steps - lag
             if due > self.p["max_catchup_steps"]:  # give up steps the loop cannot catch up (counted)
                 self.counts["sim_lag_steps"] += int(due - self.p["max_catchup_steps"])
+                lag = self.counts["sim_lag_steps"]
                 due = self.p["max_catchup_steps"]
             step = s.step
+            per = self._steps_per_sample
+            # every sample instant passed is published, stamped with that instant (sampled-data honesty: a
+            # late tick delivers its samples late, like a DAQ's FIFO, instead of losing them); steps given up
+            # count as elapsed time
             for _ in range(int(due)):
                 step()
+                if (s.steps + lag) % per == 0:
+                    n_pub += self._publish_sample(t0 + (s.steps + lag) * s.dt_ns)
             if self._end_ns is not None and s.t_ns >= self._end_ns:
                 self.finished = True
                 self.publish_diagnostics(now)
@@ -420,37 +438,45 @@ class PlantSimNode:
                         node.log("warn", f"no /wing/command for {(now - last) / 1e6:.0f} ms")
                 else:
                     self._in_dropout = False
-        readings = s.read_lasers()
-        range_msg = mk.range_msg
-        # the measuring range is read per sample: a sensor's range may be reconfigured while it runs
-        for (publish, frame, ls, var), r in zip(self._laser_out, readings, strict=True):
-            publish(range_msg(now, frame, r, ls.min_range_m, ls.max_range_m, var))
-        n_pub = len(readings)
-        k = self._tick
-        dec = self._dec
-        if k % dec["/wing/actuators"] == 0:
-            self._pub_act.publish(mk.joint_state(now, s.input_names, s.actuators.applied))
-            n_pub += 1
-        if k % dec["/tunnel/gust"] == 0:
-            self._pub_gust.publish(mk.joint_state(now, ("gust_aoa",), (s.w,)))
-            n_pub += 1
-        if k % dec["/wing/true_state"] == 0:
-            self._pub_state.publish(mk.joint_state(now, s.state_names, s.x))
-            n_pub += 1
-        if k % dec["/tunnel/airspeed"] == 0:
-            self._pub_air.publish(mk.twist_stamped(now, s.airspeed_m_s))
-            n_pub += 1
-        if k % dec["/stopper/state"] == 0:
-            self._pub_stop.publish(mk.joint_state(now, ("stopper_position",), (s.stopper_position,)))
-            n_pub += 1
         if self._pub_clock is not None:
             self._pub_clock.publish(mk.clock(now))
             n_pub += 1
         self.counts["published"] += n_pub
-        self._tick = k + 1
-        if self._tick % self._diag_every == 0:
+        if self._tick >= self._next_diag:
+            self._next_diag += self._diag_every
             self.publish_diagnostics(now)
         self.timer_stats.end(node.now_ns())
+
+    def _publish_sample(self, stamp: int, running: bool = True) -> int:
+        """Publish the lasers and the decimated state topics at one sample instant; returns the count."""
+        s = self.sim
+        readings = s.read_lasers()
+        range_msg = mk.range_msg
+        # the measuring range is read per sample: a sensor's range may be reconfigured while it runs
+        for (publish, frame, ls, var), r in zip(self._laser_out, readings, strict=True):
+            publish(range_msg(stamp, frame, r, ls.min_range_m, ls.max_range_m, var))
+        n_pub = len(readings)
+        k = self._tick
+        dec = self._dec
+        if k % dec["/wing/actuators"] == 0:
+            self._pub_act.publish(mk.joint_state(stamp, s.input_names, s.actuators.applied))
+            n_pub += 1
+        if k % dec["/tunnel/gust"] == 0:
+            self._pub_gust.publish(mk.joint_state(stamp, ("gust_aoa",), (s.w,)))
+            n_pub += 1
+        if k % dec["/wing/true_state"] == 0:
+            self._pub_state.publish(mk.joint_state(stamp, s.state_names, s.x))
+            n_pub += 1
+        # no airspeed while holding at t = 0: the tunnel is not running yet; a safety node would otherwise
+        # see the profile's airspeed with no controller command yet for as long as the hold lasts
+        if k % dec["/tunnel/airspeed"] == 0 and running:
+            self._pub_air.publish(mk.twist_stamped(stamp, s.airspeed_m_s))
+            n_pub += 1
+        if k % dec["/stopper/state"] == 0:
+            self._pub_stop.publish(mk.joint_state(stamp, ("stopper_position",), (s.stopper_position,)))
+            n_pub += 1
+        self._tick = k + 1
+        return n_pub
 
     def summary(self) -> dict[str, Any]:
         """Figures for /diagnostics and the session summary."""

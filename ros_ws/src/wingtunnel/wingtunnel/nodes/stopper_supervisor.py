@@ -5,9 +5,12 @@ readings (displacement from the Range convention), ``/tunnel/airspeed``, ``/wing
 (controller watchdog), the controller's ``/diagnostics`` (``mode`` off -> controller off; level OK ->
 healthy) and ``/stopper/state``. A timer steps the supervisor every ``tick_period_s`` so its watchdogs expire
 on time — from the first laser sample on, so that processes starting in any order do not look like a sensor
-dropout. The configuration is :func:`wingtunnel.safety.harness.model_safety_config` of the node's model
-(stowed flutter speed and frequency -> airspeed trigger and growth band; tip sensors for growth), the node's
-displacement limit and speed-down target, then the ``safety`` parameter mapping on top (safety schema keys).
+dropout — until the plant reports ``finished`` in its ``/diagnostics`` (the end of the simulated run): from
+then on the supervisor is no longer stepped, so that the plant process exiting is not taken for a sensor
+dropout (a deploy after the run would be reported as the session's). The configuration is
+:func:`wingtunnel.safety.harness.model_safety_config` of the node's model (stowed flutter speed and
+frequency -> airspeed trigger and growth band; tip sensors for growth), the node's displacement limit and
+speed-down target, then the ``safety`` parameter mapping on top (safety schema keys).
 """
 
 from __future__ import annotations
@@ -57,7 +60,12 @@ class SupervisorStopperNode:
 
         self.node = node
         self.p = params
-        sensors = list(params["sensors"]) or laser_names(params["model"], params["model_overrides"])
+        # the monitored sensors only (the session's tip lasers): half the callbacks of every laser
+        sensors = (
+            list(params["monitored_sensors"])
+            or list(params["sensors"])
+            or laser_names(params["model"], params["model_overrides"])
+        )
         self.sup = Supervisor(supervisor_config(params, sensors))
         self.sensors = list(self.sup.sensors)
 
@@ -70,6 +78,7 @@ class SupervisorStopperNode:
         self.ports.subscribe("/stopper/state", self._on_stopper_state)
         self._deployed = False
         self._speed_sent = False
+        self.run_over = False
         self.readings = 0
         self.deploy_t_ns: int | None = None
         self.ports.start(self._on_trigger)
@@ -87,6 +96,8 @@ class SupervisorStopperNode:
         from wingtunnel.safety.supervisor import displacement_from_range
 
         def cb(msg: Any) -> None:
+            if self.run_over:
+                return
             self.readings += 1
             d = displacement_from_range(float(msg.range), float(msg.min_range), float(msg.max_range))
             self._handle(
@@ -98,25 +109,33 @@ class SupervisorStopperNode:
     def _on_airspeed(self, msg: Any) -> None:
         v = float(msg.twist.linear.x)
         if math.isfinite(v):
-            self._handle(self.sup.step(self._now_s(), airspeed_m_s=v))
+            self._step(self._now_s(), airspeed_m_s=v)
 
     def _on_command(self, msg: Any) -> None:
-        self._handle(self.sup.step(self._now_s(), command=True))
+        self._step(self._now_s(), command=True)
 
     def _on_diagnostics(self, msg: Any) -> None:
         for st in msg.status:
+            if str(st.hardware_id) == "plant_sim":
+                if any(kv.key == "finished" and kv.value == "true" for kv in st.values) and not self.run_over:
+                    self.run_over = True
+                    self.node.log("info", "plant finished the run: safety monitoring stopped")
+                continue
             if not str(st.name).startswith("controller"):
                 continue
             mode = next((kv.value for kv in st.values if kv.key == "mode"), None)
             on = None if mode is None else mode != "off"
-            self._handle(
-                self.sup.step(self._now_s(), controller_on=on, controller_healthy=int(st.level) == 0)
-            )
+            self._step(self._now_s(), controller_on=on, controller_healthy=int(st.level) == 0)
 
     def _on_stopper_state(self, msg: Any) -> None:
         for name, value in zip(msg.name, msg.position, strict=False):
             if name == "stopper_position" and math.isfinite(value):
-                self._handle(self.sup.step(self._now_s(), stopper_position=float(value)))
+                self._step(self._now_s(), stopper_position=float(value))
+
+    def _step(self, t_s: float, **inputs: Any) -> None:
+        """One supervisor step, until the plant's run is over (a manual deploy still goes through)."""
+        if not self.run_over:
+            self._handle(self.sup.step(t_s, **inputs))
 
     def _on_trigger(self, request: Any, response: Any) -> Any:
         was = self._deployed
@@ -149,8 +168,9 @@ class SupervisorStopperNode:
     def _on_timer(self) -> None:
         now = self.node.now_ns()
         self.loop.begin(now)
-        if self.readings:  # the session starts with the first laser sample (nodes start in any order)
-            self._handle(self.sup.step(now * 1e-9))
+        # the session starts with the first laser sample (nodes start in any order), ends with the plant's run
+        if self.readings and not self.run_over:
+            self._step(now * 1e-9)
         self._tick += 1
         if self._tick % self._state_every == 0:
             self._publish_state(now)
@@ -169,6 +189,7 @@ class SupervisorStopperNode:
             "cause": self.sup.cause,
             "state": self.sup.state,
             "deploy_t_ns": self.deploy_t_ns,
+            "run_over": self.run_over,
         }
         out.update(self.loop.summary())
         return out

@@ -2,7 +2,7 @@
 
 The chain for one laser sensor is::
 
-    raw samples (1 kHz, indexed) -> Decimator (block average, gap detection)
+    raw samples (1 kHz, indexed) -> Decimator (block average, short losses held, gap detection)
         -> DC blocker (removes the static deflection) -> ArDampingEstimator  (modal damping ratio)
                                                       -> EnvelopeEstimator   (log-envelope growth rate)
 
@@ -37,53 +37,71 @@ __all__ = ["ArDampingEstimator", "DcBlocker", "Decimator", "EnvelopeEstimator", 
 class Decimator:
     """Block average of ``decimation`` consecutive raw samples, aligned on the absolute sample index.
 
-    A block that misses a sample, or holds an invalid one, produces no value and raises :attr:`gap`
-    (the consumer reads and clears it). Duplicated or out-of-order indices are ignored.
+    Up to ``max_hold`` consecutive lost or invalid samples are bridged by holding the last valid sample
+    (samples skipped by a late publisher, short NaN bursts: with a 5-sample block at 1 kHz, holding for
+    at most 4 ms moves a 7 Hz signal's block average by at most a few degrees of phase). A longer loss is a
+    :attr:`gap` (the consumer reads and clears it): the blocks it touches give no value. Duplicated or
+    out-of-order indices are ignored. Fixed state, no allocation.
     """
 
-    def __init__(self, decimation: int) -> None:
+    def __init__(self, decimation: int, max_hold: int | None = None) -> None:
         if decimation < 1:
             raise ValueError("decimation must be >= 1")
         self.decimation = int(decimation)
+        self.max_hold = self.decimation - 1 if max_hold is None else int(max_hold)
+        if self.max_hold < 0:
+            raise ValueError("max_hold must be >= 0")
         self.reset()
 
     def reset(self) -> None:
         """Forget everything (the next value starts a new block)."""
         self.gap = False
         self.value = math.nan
+        self.held = 0
         self._block = -(2**62)
-        self._next = -(2**62)
         self._sum = 0.0
+        self._n = 0
         self._broken = True
-        self._finished = True
+        self._last = -(2**62)
+        self._last_value = math.nan
 
-    def push(self, index: int, value: float, valid: bool) -> bool:
-        """Add raw sample ``index``; return ``True`` when a complete block value is in :attr:`value`."""
-        if index < self._next:
-            return False  # duplicate or out of order
+    def _add(self, index: int, value: float) -> bool:
         d = self.decimation
         b = index // d
         if b != self._block:
-            if not self._finished or b != self._block + 1:
-                self.gap = True
             self._block = b
-            self._next = b * d
             self._sum = 0.0
-            self._broken = False
-            self._finished = False
-        if index != self._next or not valid:
-            self._broken = True
-        else:
-            self._sum += value
-        self._next = index + 1
-        if index == self._block * d + d - 1:
-            self._finished = True
-            if self._broken:
+            self._n = 0
+            self._broken = index % d != 0  # joined mid-block
+        self._sum += value
+        self._n += 1
+        if index % d == d - 1:
+            if self._broken or self._n != d:
                 self.gap = True
                 return False
             self.value = self._sum / d
             return True
         return False
+
+    def push(self, index: int, value: float, valid: bool) -> bool:
+        """Add raw sample ``index``; return ``True`` when a complete block value is in :attr:`value`."""
+        if index <= self._last or not valid:
+            return False  # duplicate, out of order, or invalid (bridged like a lost sample)
+        ready = False
+        missing = index - self._last - 1
+        if missing > self.max_hold:
+            if self._last > -(2**62):
+                self.gap = True
+            self._block = -(2**62)  # restart: the block of ``index`` is broken unless it starts there
+        else:
+            held = self._last_value
+            for j in range(self._last + 1, index):
+                ready = self._add(j, held) or ready
+            self.held += missing
+        ready = self._add(index, value) or ready
+        self._last = index
+        self._last_value = value
+        return ready
 
 
 class DcBlocker:
