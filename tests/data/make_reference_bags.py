@@ -10,13 +10,14 @@ stopper's outputs), so that each bag stays well under 1 MB.
 Scenarios
 ---------
 flutter_onset_controller_off
-    Above the open-loop flutter speed with the controller off: the oscillation grows until the stopper
-    deploys on the displacement limit.
+    Above the open-loop flutter speed with the controller off (58 m/s, above 1.05 x the stowed flutter
+    speed): the controller reports itself off with its first command, and the supervisor's airspeed trigger
+    deploys after its persistence (10 airspeed samples at 100 Hz), before the oscillation has grown.
 gusts_subcritical
     Below the flutter speed, Dryden gusts, controller on: no deployment.
 controller_failure
     Above the open-loop flutter speed with the controller on; the controller node is killed at
-    ``fail_at_s`` (destroyed, no more commands): the wing flutters and the stopper deploys.
+    ``fail_at_s`` (destroyed, no more commands): the controller watchdog deploys the stopper.
 
 For each scenario ``<name>/`` (the bag) and ``<name>.expected.json`` (the scenario, the stopper's recorded
 deploy decisions and all its events) are written. Run from the repository root::
@@ -50,7 +51,7 @@ RECORDED_EXCLUDE = {"/clock", "/tunnel/gust", "/wing/actuators", "/wing/true_sta
 
 SCENARIOS: dict[str, dict[str, Any]] = {
     "flutter_onset_controller_off": {
-        "doc": "controller off above the open-loop flutter speed: displacement-limit deploy",
+        "doc": "controller off above 1.05 x the open-loop flutter speed: airspeed-trigger deploy",
         "session": {"duration_s": 2.0, "airspeed": {"kind": "constant", "airspeed_m_s": 58.0},
                     "gust": {"type": "one-minus-cosine", "amplitude_rad": 0.0005, "duration_s": 0.1,
                              "start_s": 0.1},
@@ -64,7 +65,7 @@ SCENARIOS: dict[str, dict[str, Any]] = {
         "expect_deploy": False,
     },
     "controller_failure": {
-        "doc": "controller on above the open-loop flutter speed, killed at fail_at_s: deploy after it",
+        "doc": "controller on above the open-loop flutter speed, killed at fail_at_s: watchdog deploy",
         "session": {"duration_s": 3.0, "airspeed": {"kind": "constant", "airspeed_m_s": 56.0},
                     "gust": {"type": "one-minus-cosine", "amplitude_rad": 0.0005, "duration_s": 0.1,
                              "start_s": 0.1, "period_s": 0.4},

@@ -59,7 +59,11 @@ def test_wing_lqg_holds_above_open_loop_flutter_and_off_deploys() -> None:
     on = run_session(_session(v, True), "inproc")
     assert not on["stopper_deployed"] and on["max_tip_displacement_m"] < 0.015
     off = run_session(_session(v, False), "inproc")
-    assert off["stopper_deployed"] and off["stopper_cause"] == "displacement_limit"
+    # v > 1.05 x the flutter speed with the controller reporting itself off (with its first command): the
+    # supervisor's airspeed trigger deploys after its 10-sample persistence at 100 Hz. Before the controller
+    # published diagnostics with its first command (not 1 s later), the limit deployed first (at ~1 s).
+    assert off["stopper_deployed"] and off["stopper_cause"] == "airspeed"
+    assert off["stopper_deployed_at_s"] < 0.15
     assert off["airspeed_final_m_s"] < vf  # speed-down requested and followed
 
 

@@ -13,8 +13,7 @@ import pytest
 
 from wingtunnel.safety.harness import lqg_controller, model_safety_config, run_case
 
-GUST_RAD = math.radians(0.05)  # RMS of the white-noise gust angle of attack (white to 50 Hz)
-LIMIT_M = 0.02
+GUST_RAD = math.radians(0.1)  # the session default: RMS of the gust angle of attack, white to 50 Hz
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +21,7 @@ def wing() -> tuple[object, dict, object]:
     from wingtunnel.model.registry import load_model
 
     model = load_model("wing-baseline")
-    cfg, fl = model_safety_config(model, limit_m=LIMIT_M)
+    cfg, fl = model_safety_config(model)  # the default displacement limit (0.04 m)
     assert fl.first_instability == "flutter" and 40.0 < fl.flutter_speed_m_s < 70.0
     return model, cfg, fl
 
@@ -43,18 +42,17 @@ def test_ramp_through_flutter_growth_deploys_before_limit_then_decays(wing: tupl
         gust_rms_rad=GUST_RAD,
         seed=7,
         safety=cfg,
-        limit_m=LIMIT_M,
     )
     assert r.deploy_s is not None and r.cause == "growth", r.events[:3]
     assert r.limit_crossed_s is None or r.deploy_s < r.limit_crossed_s
     # the deploy comes near the flutter speed, not far below it
     u_deploy = float(r.airspeed_m_s[round(r.deploy_s * 1000) - 1])
     assert u_deploy > 0.97 * u_f
-    # after the deploy the oscillation decays: 2..3 s later the tip is below 3 mm and below a quarter of
+    # after the deploy the oscillation decays: 2..3 s later the tip is below 6 mm and below a quarter of
     # its peak before the deploy
     before = r.tip_max_between(r.deploy_s - 1.0, r.deploy_s)
     after = r.tip_max_between(r.deploy_s + 2.0, r.deploy_s + 3.0)
-    assert after < 3e-3 and after < 0.25 * before
+    assert after < 6e-3 and after < 0.25 * before
     kinds = [e.kind for e in r.events]
     assert kinds[:2] == ["trigger", "deploy"] and "deployed" in kinds and "fault" not in kinds
 
@@ -76,7 +74,6 @@ def test_ramp_without_growth_trigger_hits_the_limit(wing: tuple) -> None:
         gust_rms_rad=GUST_RAD,
         seed=7,
         safety=off,
-        limit_m=LIMIT_M,
     )
     assert r.cause == "displacement_limit"
     assert r.limit_crossed_s is not None and r.deploy_s is not None and r.deploy_s >= r.limit_crossed_s
@@ -109,3 +106,43 @@ def test_no_deploy_60s_gusts_at_80_percent(wing: tuple, controller: str) -> None
 
         gate = validate_safety_config()["growth"]["min_amplitude_m"]
         assert r.rms_tip_m * math.sqrt(2.0) > gate
+
+
+@pytest.mark.parametrize(
+    ("burst_s", "reaction", "expect"),
+    [(0.03, "deploy", None), (0.2, "deploy", "deploy"), (0.2, "fault", "fault")],
+)
+def test_nan_burst_on_a_tip_laser_below_flutter(
+    wing: tuple, burst_s: float, reaction: str, expect: str | None
+) -> None:
+    """Issue 6 (c): a NaN burst on tip_te at 0.9 x the flutter speed. Shorter than the invalid timeout
+    (50 ms) it is skipped; longer, the configured reaction comes 50 ms after the burst started (deploy, or
+    fault = speed-down without deploying)."""
+    from wingtunnel.sim.tunnel import AirspeedProfile
+
+    model, cfg, fl = wing
+    on_s = 2.0
+    safety = {**cfg, "sensor_watchdog": {"reaction": reaction}}
+    r = run_case(
+        model,
+        duration_s=3.0,
+        profile=AirspeedProfile(kind="constant", airspeed_m_s=0.9 * fl.flutter_speed_m_s),
+        gust_rms_rad=GUST_RAD,
+        seed=5,
+        safety=safety,
+        sensor_fault=lambda t: [False, on_s <= t < on_s + burst_s, False, False],
+    )
+    if expect is None:
+        assert r.events == [] and r.deploy_s is None
+        return
+    first = r.events[0]
+    assert (first.kind, first.cause) == ("trigger", "sensor_invalid")
+    # the first NaN is the sample at on_s, the last valid one at on_s - 1 ms; the watchdog expires at the
+    # first 1 ms step strictly later than (last valid + 50 ms)
+    assert first.t_s == pytest.approx(on_s - 0.001 + 0.050 + 0.001, abs=1e-9)
+    kinds = [e.kind for e in r.events]
+    if expect == "deploy":
+        assert r.deploy_s == pytest.approx(first.t_s) and "deployed" in kinds
+    else:
+        assert r.deploy_s is None and "fault" in kinds and "deploy" not in kinds
+        assert float(r.airspeed_m_s[-1]) < 0.9 * fl.flutter_speed_m_s  # the speed-down was requested

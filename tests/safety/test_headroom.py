@@ -65,3 +65,32 @@ def test_default_limit_keeps_the_deploy_inside_the_laser_range_up_to_1_10_flutte
     assert d["limit_m"] > max_limit_m(model, 1.2 * u_f, half_range, persistence_s=persistence_s)
     # below the stowed flutter speed nothing grows: the whole range is available
     assert growth_during_deploy(model, 0.95 * u_f).growth_factor == pytest.approx(1.0)
+
+
+def test_default_session_has_no_warning_and_a_fast_session_warns_with_the_bound() -> None:
+    from wingtunnel.config.session import load_session
+    from wingtunnel.nodes.session_run import limit_warnings
+
+    assert limit_warnings(load_session()) == []  # 57 m/s: inside the headroom
+    fast = load_session(None, {"airspeed": {"kind": "constant", "airspeed_m_s": 63.0}})
+    (w,) = limit_warnings(fast)
+    assert w.startswith("stopper.displacement_limit_m: 0.04 m leaves no headroom at 63.0 m/s")
+    bound = float(w.split("at most ")[1].split(" m")[0])
+    lowered = load_session(None, {"airspeed": {"kind": "constant", "airspeed_m_s": 63.0},
+                                  "stopper": {"displacement_limit_m": bound}})
+    assert limit_warnings(lowered) == []  # the bound it gives is enough
+
+
+def test_session_cli_prints_the_warning_on_stderr_and_in_the_json() -> None:
+    import json
+    import subprocess
+    import sys
+
+    res = subprocess.run(
+        [sys.executable, "-m", "wingtunnel", "session", "--backend", "inproc", "--duration-s", "0.05",
+         "--airspeed-m-s", "63", "--controller", "off", "--no-bag", "--json"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "wingtunnel session: warning: stopper.displacement_limit_m: 0.04 m" in res.stderr
+    assert json.loads(res.stdout)["warnings"][0].startswith("stopper.displacement_limit_m")

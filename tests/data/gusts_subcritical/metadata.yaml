@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 2000000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 9428
+  message_count: 9427
   topics_with_message_count:
   - topic_metadata:
       name: /wing/laser/tip_le
@@ -116,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-    message_count: 1000
+    message_count: 999
   - topic_metadata:
       name: /tunnel/airspeed
       type: geometry_msgs/msg/TwistStamped
@@ -259,9 +259,9 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 2000000000
-    message_count: 9428
+    message_count: 9427
   custom_data:
-    wingtunnel_node_parameters.plant_sim: '{"airspeed": {"airspeed_m_s": 40.0, "end_m_s": 0.0, "kind": "constant", "ramp_end_s": 10.0, "ramp_start_s": 0.0, "start_m_s": 0.0, "steps": []}, "airspeed_step_m_s": 0.25, "coarse_airspeed_step_m_s": 1.0, "command_timeout_s": 0.05, "diagnostics_period_s": 1.0, "dt_ns": 500000, "duration_s": 2.0, "flap_limit_rad": null, "flap_rate_rad_s": null, "gust": {"amplitude_rad": 0.0087266, "duration_s": 0.1, "frequency_hz": 5.0, "length_scale_m": 0.5, "period_s": 0.0, "rms_rad": 0.00017453292519943296, "seed": 6, "sigma_m_s": 0.2, "start_s": 1.0, "type": "dryden"}, "initial_state": [], "lasers": [], "max_catchup_steps": 40, "model": "wing-baseline", "model_overrides": {}, "piezo_limit_v": null, "piezo_slew_v_s": null, "prewarm": true, "prewarm_speed_down": false, "publish_clock": true, "seed": 5, "sensor_period_ns": 1000000, "slow_decimation": 0, "speed_down_rate_m_s2": 5.0, "state_decimation": 0, "stopper_step": 0.02, "stopper_travel_time_s": 0.1, "tip_sensors": [], "wait_for_command_s": 0.0}'
-    wingtunnel_node_parameters.controller: '{"actuators": ["piezo_inboard", "piezo_outboard"], "compensator": "lqg", "deployed_threshold": 0.5, "diagnostics_period_s": 1.0, "gust_rms_rad": 0.00017453292519943296, "initial_airspeed_m_s": 40.0, "mode": "flutter", "model": "wing-baseline", "model_overrides": {}, "rate_hz": 500.0, "sample_timeout_s": 0.05, "schedule_airspeeds_m_s": [32.5, 35.0, 37.5, 40.0, 42.5, 45.0, 47.5], "schedule_file": "", "sensors": ["tip_le", "tip_te", "mid_le", "mid_te"]}'
-    wingtunnel_node_parameters.stopper: '{"diagnostics_period_s": 1.0, "displacement_limit_m": 0.02, "logic": "v1", "model": "wing-baseline", "model_overrides": {}, "monitored_sensors": ["tip_le", "tip_te"], "persistence_samples": 5, "safety": {}, "sensors": ["tip_le", "tip_te", "mid_le", "mid_te"], "speed_down_target_m_s": 0.0, "state_period_s": 0.1, "tick_period_s": 0.001}'
+    wingtunnel_node_parameters.plant_sim: '{"airspeed": {"airspeed_m_s": 40.0, "end_m_s": 0.0, "kind": "constant", "ramp_end_s": 10.0, "ramp_start_s": 0.0, "start_m_s": 0.0, "steps": []}, "airspeed_step_m_s": 0.25, "coarse_airspeed_step_m_s": 1.0, "command_timeout_s": 0.05, "diagnostics_period_s": 1.0, "dt_ns": 500000, "duration_s": 2.0, "flap_limit_rad": null, "flap_rate_rad_s": null, "gust": {"amplitude_rad": 0.0087266, "bandwidth_hz": 50.0, "duration_s": 0.1, "frequency_hz": 5.0, "length_scale_m": 0.5, "period_s": 0.0, "rms_rad": 0.0017453292519943296, "seed": 6, "sigma_m_s": 0.2, "start_s": 1.0, "type": "dryden"}, "initial_state": [], "lasers": [], "max_catchup_steps": 40, "model": "wing-baseline", "model_overrides": {}, "piezo_limit_v": null, "piezo_slew_v_s": null, "prewarm": true, "prewarm_speed_down": false, "publish_clock": true, "seed": 5, "sensor_period_ns": 1000000, "slow_decimation": 0, "speed_down_rate_m_s2": 5.0, "state_decimation": 0, "stopper_step": 0.02, "stopper_travel_time_s": 0.1, "tip_sensors": [], "wait_for_command_s": 0.0}'
+    wingtunnel_node_parameters.controller: '{"actuators": ["piezo_inboard", "piezo_outboard"], "compensator": "lqg", "deployed_threshold": 0.5, "diagnostics_period_s": 1.0, "gust_rms_rad": 0.0017453292519943296, "initial_airspeed_m_s": 40.0, "mode": "flutter", "model": "wing-baseline", "model_overrides": {}, "phase_lock": true, "rate_hz": 500.0, "sample_timeout_s": 0.05, "schedule_airspeeds_m_s": [32.5, 35.0, 37.5, 40.0, 42.5, 45.0, 47.5], "schedule_file": "", "sensors": ["tip_le", "tip_te", "mid_le", "mid_te"]}'
+    wingtunnel_node_parameters.stopper: '{"diagnostics_period_s": 1.0, "displacement_limit_m": null, "logic": "supervisor", "model": "wing-baseline", "model_overrides": {}, "monitored_sensors": ["tip_le", "tip_te"], "persistence_samples": null, "safety": {}, "sensors": ["tip_le", "tip_te", "mid_le", "mid_te"], "speed_down_target_m_s": 0.0, "state_period_s": 0.1, "tick_period_s": 0.001}'
   ros_distro: jazzy

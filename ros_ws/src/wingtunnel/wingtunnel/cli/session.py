@@ -169,6 +169,11 @@ def run(args: argparse.Namespace) -> int:
     if ramp:
         cfg["airspeed"]["ramp_end_s"] = cfg["duration_s"]
     backend = resolve_backend(cfg["backend"])
+    from wingtunnel.nodes.session_run import limit_warnings
+
+    warnings = limit_warnings(cfg)
+    for w in warnings:
+        print(f"wingtunnel session: warning: {w}", file=sys.stderr)
     bar = _Bar()
     try:
         live = None if args.foxglove is None else (args.foxglove, args.foxglove_host)
@@ -183,6 +188,8 @@ def run(args: argparse.Namespace) -> int:
 
             res = write_report(summary["bag"], args.report_out)
             summary["report"] = {"png": str(res.png), "html": str(res.html)}
+    if warnings:
+        summary["warnings"] = warnings
     if args.json:
         print(json.dumps(summary))
     else:

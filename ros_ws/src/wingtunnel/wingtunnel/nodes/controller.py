@@ -219,7 +219,8 @@ class ControllerNode:
         self.commands += 1
         if fresh:  # sample-to-command latency, only for commands computed from a new sample
             self.latency.add(node.now_ns() - stamp)
-        if self.commands % self._diag_every == 0:
+        # with the first command, then every diagnostics period: a safety node learns the mode (off) at once
+        if (self.commands - 1) % self._diag_every == 0:
             self.publish_diagnostics(now)
         self.loop.end(node.now_ns())
 

@@ -95,6 +95,35 @@ def detection_latency_s(cfg: dict[str, Any], deployed_at_s: float | None) -> flo
     return None if onset is None else float(deployed_at_s) - onset
 
 
+def limit_warnings(cfg: dict[str, Any]) -> list[str]:
+    """Warnings about the session's safety settings (one line each): the stopper's displacement limit
+    without headroom at the profile's highest airspeed (:func:`wingtunnel.safety.headroom.limit_warning`)."""
+    st = cfg["stopper"]
+    if not st["enabled"] or st["logic"] != "supervisor":
+        return []
+    from wingtunnel.nodes import plant_sim
+    from wingtunnel.safety.headroom import limit_warning
+    from wingtunnel.safety.schema import validate_safety_config
+
+    d = validate_safety_config({})["displacement"]
+    over = st["safety"].get("displacement", {}) if isinstance(st["safety"], dict) else {}
+    limit = over.get("limit_m", st["displacement_limit_m"] or d["limit_m"])
+    persist = over.get("persistence_samples", st["persistence_samples"] or d["persistence_samples"])
+    default_range = next(f.default for f in plant_sim.LASER_FIELDS if f.name == "measurement_range_m")
+    ranges = [s.get("measurement_range_m") or default_range for s in cfg["sensors"]] or [default_range]
+    prof = plant_sim.make_profile(cfg["airspeed"])
+    from wingtunnel.nodes.models import load_node_model
+
+    try:
+        model = load_node_model(cfg["model"], cfg["model_overrides"])
+        w = limit_warning(model, prof.extremes()[1], float(limit), 0.5 * min(ranges),
+                          travel_time_s=st["travel_time_s"],
+                          persistence_s=persist * cfg["plant"]["sensor_period_ns"] * 1e-9)
+    except TypeError:  # a model without a flutter stopper (no stopper_position): nothing to check
+        return []
+    return [] if w is None else [w]
+
+
 def summarize(
     backend: str,
     cfg: dict[str, Any],

@@ -27,7 +27,13 @@ PARAMETERS: tuple[Field, ...] = (
     Field("sensors", "list", [], item=str, doc="laser sensors subscribed (empty: every laser of the model)"),
     Field("model", str, "wing-baseline", doc="model whose lasers are used when sensors is empty"),
     Field("model_overrides", dict, {}, doc="model overrides"),
-    Field("monitored_sensors", "list", [], item=str, doc="sensors checked against the limit (empty: all)"),
+    Field(
+        "monitored_sensors",
+        "list",
+        [],
+        item=str,
+        doc="sensors the stopper watches, every trigger (v1: the limit only) (empty: all)",
+    ),
     Field(
         "displacement_limit_m",
         float,

@@ -25,7 +25,7 @@ import numpy as np
 
 from wingtunnel.sim.stopper import min_jerk
 
-__all__ = ["Headroom", "growth_during_deploy", "max_limit_m"]
+__all__ = ["Headroom", "growth_during_deploy", "limit_warning", "max_limit_m"]
 
 
 @dataclass(frozen=True)
@@ -84,3 +84,28 @@ def growth_during_deploy(
 def max_limit_m(model: Any, airspeed_m_s: float, half_range_m: float, **kwargs: Any) -> float:
     """Largest displacement limit whose peak during the deploy stays inside ``half_range_m``."""
     return half_range_m / growth_during_deploy(model, airspeed_m_s, **kwargs).growth_factor
+
+
+def limit_warning(
+    model: Any,
+    max_airspeed_m_s: float,
+    limit_m: float,
+    half_range_m: float,
+    *,
+    travel_time_s: float = 0.1,
+    persistence_s: float = 0.003,
+    key: str = "stopper.displacement_limit_m",
+) -> str | None:
+    """One line when ``limit_m`` leaves no headroom at ``max_airspeed_m_s`` (else ``None``)."""
+    u = max_airspeed_m_s
+    h = growth_during_deploy(model, u, travel_time_s=travel_time_s, persistence_s=persistence_s)
+    g = h.growth_factor
+    peak = limit_m * g
+    if peak <= half_range_m:
+        return None
+    return (
+        f"{key}: {limit_m:g} m leaves no headroom at {u:.1f} m/s: a diverging response grows x{g:.2f} "
+        f"during the trigger's persistence and the {travel_time_s * 1e3:.0f} ms stopper travel, to "
+        f"{peak * 1e3:.0f} mm, beyond the lasers' +/-{half_range_m * 1e3:.0f} mm; set it to at most "
+        f"{half_range_m / g:.3f} m (docs/safety.md, 'The displacement limit')"
+    )
