@@ -78,12 +78,12 @@ def test_diff_is_readable() -> None:
 
 
 def test_moved_deploy_event_fails_against_reference() -> None:
-    # what a safety-logic change looks like to the reference test: here the airspeed trigger's persistence
+    # what a safety-logic change looks like to the reference test: here the growth trigger's persistence
     # is raised, so the flutter-onset deploy comes later than the reference says
     case = DATA / "flutter_onset_controller_off.expected.json"
     want = _events(json.loads(case.read_text())["deploy_events"])
     res = replay_bag(DATA / "flutter_onset_controller_off", ["stopper"],
-                     param_overrides={"stopper": {"safety": {"airspeed": {"persistence_samples": 20}}}})
+                     param_overrides={"stopper": {"safety": {"growth": {"persistence_evals": 5}}}})
     replayed = [e for e in res.replayed_events if e.kind in DECISIONS]
     assert replayed != want
     text = _diff(want, replayed)

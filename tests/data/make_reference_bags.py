@@ -10,9 +10,9 @@ stopper's outputs), so that each bag stays well under 1 MB.
 Scenarios
 ---------
 flutter_onset_controller_off
-    Above the open-loop flutter speed with the controller off (58 m/s, above 1.05 x the stowed flutter
-    speed): the controller reports itself off with its first command, and the supervisor's airspeed trigger
-    deploys after its persistence (10 airspeed samples at 100 Hz), before the oscillation has grown.
+    Above the open-loop flutter speed with the controller off (56 m/s: above the stowed flutter speed, below
+    the airspeed trigger's 1.05 x it): after a 1-cosine gust the flutter mode grows and the growth trigger
+    deploys (at about 3 mm, long before the displacement limit).
 gusts_subcritical
     Below the flutter speed, Dryden gusts, controller on: no deployment.
 controller_failure
@@ -51,8 +51,8 @@ RECORDED_EXCLUDE = {"/clock", "/tunnel/gust", "/wing/actuators", "/wing/true_sta
 
 SCENARIOS: dict[str, dict[str, Any]] = {
     "flutter_onset_controller_off": {
-        "doc": "controller off above 1.05 x the open-loop flutter speed: airspeed-trigger deploy",
-        "session": {"duration_s": 2.0, "airspeed": {"kind": "constant", "airspeed_m_s": 58.0},
+        "doc": "controller off above the open-loop flutter speed: growth-trigger deploy",
+        "session": {"duration_s": 3.0, "airspeed": {"kind": "constant", "airspeed_m_s": 56.0},
                     "gust": {"type": "one-minus-cosine", "amplitude_rad": 0.0005, "duration_s": 0.1,
                              "start_s": 0.1},
                     "controller": {"enabled": False}, "seed": 3},

@@ -1,7 +1,7 @@
 """The session report: panels, units and plotted data checked against the bag read independently (rosbags).
 
 The reference bags (tests/data) are real inproc sessions; ``controller_failure`` has a controller kill at
-1 s and a displacement-limit deploy. Every expected number here comes from rosbags' AnyReader and numpy, not
+1 s and a controller-watchdog deploy. Every expected number here comes from rosbags' AnyReader and numpy, not
 from wingtunnel.report.
 """
 
@@ -121,7 +121,11 @@ def test_laser_and_airspeed_lines_are_the_bag_values(failure):
         ln = line(ax, sensor)
         np.testing.assert_allclose(ln.get_xdata(), t, atol=1e-12)
         np.testing.assert_allclose(ln.get_ydata(), y, rtol=1e-12, atol=1e-12)
-    limit_mm = custom_params(FAILURE, "stopper")["displacement_limit_m"] * 1e3
+    # the bag's stopper parameters say null: the safety schema's default applies
+    from wingtunnel.safety.schema import validate_safety_config
+
+    recorded = custom_params(FAILURE, "stopper")["displacement_limit_m"]
+    limit_mm = (recorded or validate_safety_config({})["displacement"]["limit_m"]) * 1e3
     assert any(np.allclose(ln.get_ydata(), limit_mm) for ln in ax.get_lines())
     assert ax.get_xlim() == pytest.approx((0.0, (bag[""][1][0] - t0) * 1e-9))
     air = bag["/tunnel/airspeed"]
@@ -154,7 +158,8 @@ def test_deploy_instant_and_cause_marked(failure):
     causes = {kv.value for _, m in bag["/safety/state"] for st in m.status for kv in st.values
               if kv.key == "cause"}
     causes.discard("")
-    assert causes == {"displacement_limit"}
+    cause = json.loads((DATA / "controller_failure.expected.json").read_text())["deploy_events"][0]["cause"]
+    assert causes == {cause} == {"controller_timeout"}
     expected = json.loads((DATA / "controller_failure.expected.json").read_text())["stopper_summary"]
     assert deploy_ns == expected["deploy_t_ns"]
     t_dep = (deploy_ns - t0) * 1e-9
@@ -164,7 +169,7 @@ def test_deploy_instant_and_cause_marked(failure):
         assert len(vlines) == 1, key
         assert vlines[0].get_xdata()[0] == pytest.approx(t_dep)
     title = panel(fig, "stopper").get_title()
-    assert f"{t_dep:.3f} s" in title and "displacement_limit" in title
+    assert f"{t_dep:.3f} s" in title and cause in title
     pos = bag["/stopper/state"]
     np.testing.assert_allclose(line(panel(fig, "stopper"), "mass position /stopper/state").get_ydata(),
                                [m.position[0] for _, m in pos])
@@ -225,8 +230,8 @@ def test_write_report_png_and_html(tmp_path):
     plant = custom_params(FAILURE, "plant_sim")
     assert "piezo_limit_v" in page and f"<td>dt_ns</td><td>{plant['dt_ns']}</td>" in page
     bag = read_bag(FAILURE)
-    assert "displacement_limit" in page and f"{deploy_t_s(bag):.3f} s" in page
-    assert res.summary["stopper_deployed"] is True and res.summary["stopper_cause"] == "displacement_limit"
+    assert "controller_timeout" in page and f"{deploy_t_s(bag):.3f} s" in page
+    assert res.summary["stopper_deployed"] is True and res.summary["stopper_cause"] == "controller_timeout"
     peak = max(abs(m.range - 0.5 * (m.min_range + m.max_range)) for _, m in bag["/wing/laser/tip_te"])
     assert res.summary["max_abs_displacement_tip_te_m"] == pytest.approx(peak)
 

@@ -107,3 +107,33 @@ def test_dds_controller_killed_and_restarted(tmp_path: Path, domain_id: int) -> 
 def _probe(tmp_path: Path) -> bytes:
     f = tmp_path / "plant_sim.log"
     return f.read_bytes() if f.is_file() else b""
+
+
+def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int) -> None:
+    """`wingtunnel stopper deploy|reset --domain-id N` (the dds equivalent of `ros2 service call`) against
+    the stopper of a running dds session: nothing to reset (exit 1), manual deploy (0), reset (0)."""
+    import sys
+    import threading
+
+    cfg = toy_session(V_FLUTTER - 3.0, backend="dds", duration_s=10.0, dds={"domain_id": domain_id})
+    out: dict[str, object] = {}
+    th = threading.Thread(target=lambda: out.update(run_session(cfg, "dds")), daemon=True)
+    th.start()
+
+    def call(action: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "wingtunnel", "stopper", action, "--domain-id", str(domain_id),
+             "--timeout-s", "60", "--json"], capture_output=True, text=True, timeout=180)
+
+    first = call("reset")  # waits for the session's stopper to come up
+    assert first.returncode == 1 and "nothing to reset" in json.loads(first.stdout)["message"], first.stderr
+    dep = call("deploy")
+    assert dep.returncode == 0 and json.loads(dep.stdout)["success"], dep.stdout + dep.stderr
+    time.sleep(1.0)  # the 100 ms travel is over
+    res = call("reset")
+    assert res.returncode == 0 and json.loads(res.stdout)["message"] == "reset: armed", res.stdout
+    th.join(timeout=120)
+    assert out, "session did not finish"
+    events = [(e["kind"], e["cause"]) for e in out["nodes"]["stopper"]["events"]]  # type: ignore[index]
+    assert ("deploy", "manual") in events and ("reset", None) in events
+    assert out["stopper_cause"] == "manual"

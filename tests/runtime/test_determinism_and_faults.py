@@ -123,3 +123,30 @@ def test_a_late_plant_tick_delivers_every_sample_stamped_at_its_instant() -> Non
         plant._on_timer()
     assert stamps == [k * 1_000_000 for k in range(1, 9)]
     assert plant.sim.t_ns == 8_000_000 and plant.counts["sim_lag_steps"] == 0
+
+
+def test_reset_service_is_refused_while_a_condition_holds_and_retracts_when_accepted() -> None:
+    """Issue 6 item 2: the deploy is latched until an explicit reset (/stopper/reset, std_srvs/Trigger),
+    refused while the deploy is in progress or a trigger condition holds; an accepted reset retracts."""
+    be, plant, _, stop = _inproc_nodes()
+    req = msg_class("std_srvs/srv/Trigger_Request")(structure_needs_at_least_one_member=0)
+    be.spin(300_000_000)
+    assert be.call_service("/stopper/deploy", req).success
+    busy = be.call_service("/stopper/reset", req)  # the mass is still travelling
+    assert not busy.success and "deploy in progress" in busy.message
+    be.spin(600_000_000)
+    assert plant.sim.stopper_position == pytest.approx(1.0)
+    # a condition that holds: the tip laser reads NaN for longer than the invalid timeout
+    plant.sim.lasers[0].set_fault(True)
+    be.spin(700_000_000)
+    held = be.call_service("/stopper/reset", req)
+    assert not held.success and "sensor_invalid" in held.message
+    plant.sim.lasers[0].set_fault(False)
+    be.spin(800_000_000)
+    ok = be.call_service("/stopper/reset", req)
+    assert ok.success, ok.message
+    be.spin(1_000_000_000)
+    assert stop.sup.state == "armed" and plant.sim.stopper_position == pytest.approx(0.0)  # retracted
+    assert not be.call_service("/stopper/reset", req).success  # nothing to reset
+    v1 = _inproc_nodes("v1")
+    assert not v1[0].call_service("/stopper/reset", req).success

@@ -36,6 +36,7 @@ COMMANDS: dict[str, str] = {
     "bench": "bench",
     "report": "report",
     "safety-batch": "safety_batch",
+    "stopper": "stopper",
 }
 
 

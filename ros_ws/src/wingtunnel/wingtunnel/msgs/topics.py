@@ -123,6 +123,8 @@ TOPICS: dict[str, TopicSpec] = {t.name: t for t in (
 
 SERVICES: dict[str, ServiceSpec] = {s.name: s for s in (
     ServiceSpec("/stopper/deploy", "std_srvs/srv/Trigger", "stopper", "manual stopper deploy"),
+    ServiceSpec("/stopper/reset", "std_srvs/srv/Trigger", "stopper",
+                "reset a latched deploy (refused while a trigger condition holds)"),
 )}
 
 

@@ -102,13 +102,10 @@ def limit_warnings(cfg: dict[str, Any]) -> list[str]:
     if not st["enabled"] or st["logic"] != "supervisor":
         return []
     from wingtunnel.nodes import plant_sim
+    from wingtunnel.nodes.stopper import effective_displacement
     from wingtunnel.safety.headroom import limit_warning
-    from wingtunnel.safety.schema import validate_safety_config
 
-    d = validate_safety_config({})["displacement"]
-    over = st["safety"].get("displacement", {}) if isinstance(st["safety"], dict) else {}
-    limit = over.get("limit_m", st["displacement_limit_m"] or d["limit_m"])
-    persist = over.get("persistence_samples", st["persistence_samples"] or d["persistence_samples"])
+    limit, persist = effective_displacement(st)
     default_range = next(f.default for f in plant_sim.LASER_FIELDS if f.name == "measurement_range_m")
     ranges = [s.get("measurement_range_m") or default_range for s in cfg["sensors"]] or [default_range]
     prof = plant_sim.make_profile(cfg["airspeed"])
@@ -346,6 +343,8 @@ def _run_processes(
     command = command or node_command  # module global: monkeypatching it still works
     domain = cfg["dds"]["domain_id"] if cfg["dds"]["domain_id"] is not None else free_domain_id()
     env = session_env(domain)
+    print(f"wingtunnel session: {backend} domain {domain} (manual deploy / reset: wingtunnel stopper "
+          f"deploy|reset --domain-id {domain})", file=sys.stderr)
     start_timeout = cfg["dds"]["start_timeout_s"]
     rt_prio = cfg["dds"]["realtime_priority"] if backend == "dds" else 0
     params["plant_sim"]["wait_for_command_s"] = start_timeout

@@ -8,6 +8,7 @@ deploy, ``/safety/state`` (10 Hz) and ``/diagnostics`` (1 Hz). The decision is
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 from wingtunnel.config.schema import Field
@@ -19,7 +20,7 @@ from wingtunnel.safety.logic import DeployDecision, StopperLogic, StopperLogicCo
 from wingtunnel.safety.schema import validate_safety_config
 from wingtunnel.transport.port import Node
 
-__all__ = ["NODE_NAME", "PARAMETERS", "StopperNode", "StopperPorts", "setup"]
+__all__ = ["NODE_NAME", "PARAMETERS", "StopperNode", "StopperPorts", "effective_displacement", "setup"]
 
 NODE_NAME = "stopper"
 
@@ -69,11 +70,28 @@ PARAMETERS: tuple[Field, ...] = (
 )
 
 
+def effective_displacement(params: Mapping[str, Any]) -> tuple[float, int]:
+    """Displacement limit [m] and persistence [samples] the stopper applies for its parameters (either
+    logic): ``safety.displacement`` overrides, else ``displacement_limit_m`` / ``persistence_samples``, else
+    the safety schema's defaults. Also for parameter mappings read back from a bag (missing keys allowed)."""
+    d = validate_safety_config({})["displacement"]
+    safety = params.get("safety")
+    over = safety.get("displacement", {}) if isinstance(safety, Mapping) else {}
+    over = over if isinstance(over, Mapping) else {}
+    limit = over.get("limit_m", params.get("displacement_limit_m"))
+    persist = over.get("persistence_samples", params.get("persistence_samples"))
+    return (
+        float(d["limit_m"] if limit is None else limit),
+        int(d["persistence_samples"] if persist is None else persist),
+    )
+
+
 class StopperPorts:
     """The stopper node's wiring, the same for both logics (v1 here, supervisor in
     :mod:`wingtunnel.nodes.stopper_supervisor`): the publishers of ``/stopper/command`` (latched),
     ``/tunnel/speed_request``, ``/safety/state`` and ``/diagnostics``, the input subscriptions and the
-    ``/stopper/deploy`` service; :meth:`start` serves the service and publishes ``stopper_deploy`` 0.0."""
+    ``/stopper/deploy`` and ``/stopper/reset`` services; :meth:`start` serves them and publishes
+    ``stopper_deploy`` 0.0."""
 
     TOPICS = ("/stopper/command", "/tunnel/speed_request", "/safety/state", "/diagnostics")
 
@@ -88,8 +106,9 @@ class StopperPorts:
         spec = tp.topic_spec(topic)
         self.node.create_subscription(spec.typename, topic, cb, spec.qos)
 
-    def start(self, on_trigger: Any) -> None:
+    def start(self, on_trigger: Any, on_reset: Any) -> None:
         self.node.create_service("std_srvs/srv/Trigger", "/stopper/deploy", on_trigger)
+        self.node.create_service("std_srvs/srv/Trigger", "/stopper/reset", on_reset)
         self.command(self.node.now_ns(), False)
 
     def command(self, now: int, deploy: bool) -> None:
@@ -120,12 +139,11 @@ class StopperNode:
     def __init__(self, node: Node, params: dict[str, Any]) -> None:
         self.node = node
         self.p = params
-        d = validate_safety_config({})["displacement"]
-        limit, persist = params["displacement_limit_m"], params["persistence_samples"]
+        limit, persist = effective_displacement(params)
         self.logic = StopperLogic(
             StopperLogicConfig(
-                displacement_limit_m=d["limit_m"] if limit is None else limit,
-                persistence_samples=d["persistence_samples"] if persist is None else persist,
+                displacement_limit_m=limit,
+                persistence_samples=persist,
                 monitored_sensors=tuple(params["monitored_sensors"]),
                 speed_down_target_m_s=params["speed_down_target_m_s"],
             )
@@ -141,7 +159,7 @@ class StopperNode:
         )
         for sensor in sensors:
             self.ports.subscribe(tp.laser_topic(sensor), self._make_cb(sensor))
-        self.ports.start(self._on_trigger)
+        self.ports.start(self._on_trigger, self._on_reset)
         self.loop = LoopTimer(round(params["state_period_s"] * 1e9))
         self._diag_every = max(1, round(params["diagnostics_period_s"] / params["state_period_s"]))
         self._tick = 0
@@ -166,6 +184,11 @@ class StopperNode:
         else:
             response.success = False
             response.message = "stopper already deployed"
+        return response
+
+    def _on_reset(self, request: Any, response: Any) -> Any:
+        response.success = False
+        response.message = "the v1 stopper logic has no reset (latched); use logic: supervisor"
         return response
 
     def _deploy(self, d: DeployDecision) -> None:

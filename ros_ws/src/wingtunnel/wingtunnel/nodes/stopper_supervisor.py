@@ -22,7 +22,7 @@ from typing import Any
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.models import laser_names, load_node_model
-from wingtunnel.nodes.stopper import StopperPorts
+from wingtunnel.nodes.stopper import StopperPorts, effective_displacement
 from wingtunnel.nodes.timing import LoopTimer
 from wingtunnel.transport.port import Node
 
@@ -42,12 +42,10 @@ def supervisor_config(params: dict[str, Any], sensors: list[str]) -> dict[str, A
     """The Supervisor configuration for the node parameters (see module docstring)."""
     from wingtunnel.safety.harness import model_safety_config
 
-    cfg, _ = model_safety_config(
-        load_node_model(params["model"], params["model_overrides"]), limit_m=params["displacement_limit_m"]
-    )
+    limit, persist = effective_displacement(params)
+    cfg, _ = model_safety_config(load_node_model(params["model"], params["model_overrides"]), limit_m=limit)
     cfg["sensors"] = list(sensors)
-    if params["persistence_samples"] is not None:
-        cfg.setdefault("displacement", {})["persistence_samples"] = params["persistence_samples"]
+    cfg["displacement"]["persistence_samples"] = persist
     growth = cfg.setdefault("growth", {})
     growth["sensors"] = [s for s in growth.get("sensors", sensors) if s in sensors] or list(sensors)
     cfg.setdefault("speed_down", {})["target_airspeed_m_s"] = params["speed_down_target_m_s"]
@@ -81,7 +79,7 @@ class SupervisorStopperNode:
         self.run_over = False
         self.readings = 0
         self.deploy_t_ns: int | None = None
-        self.ports.start(self._on_trigger)
+        self.ports.start(self._on_trigger, self._on_reset)
         self.loop = LoopTimer(round(params["tick_period_s"] * 1e9))
         self._state_every = max(1, round(params["state_period_s"] / params["tick_period_s"]))
         self._diag_every = max(1, round(params["diagnostics_period_s"] / params["tick_period_s"]))
@@ -144,6 +142,22 @@ class SupervisorStopperNode:
         response.message = "stopper deploy commanded" if response.success else f"state {self.sup.state}"
         return response
 
+    def _on_reset(self, request: Any, response: Any) -> Any:
+        """``/stopper/reset``: an explicit reset of the latched deploy (refused while a condition holds)."""
+        n = len(self.sup.events)
+        self._handle(self.sup.step(self._now_s(), reset=True))
+        new = self.sup.events[n:]
+        refused = next((e for e in new if e.kind == "reset_refused"), None)
+        accepted = any(e.kind == "reset" for e in new)
+        response.success = accepted
+        if accepted:
+            response.message = "reset: armed"
+        elif refused is not None:
+            response.message = f"reset refused: {refused.detail} ({refused.cause})"
+        else:
+            response.message = f"nothing to reset (state {self.sup.state})"
+        return response
+
     def _handle(self, out: Any) -> None:
         now = self.node.now_ns()
         if out.deploy and not self._deployed:
@@ -151,8 +165,9 @@ class SupervisorStopperNode:
             self.deploy_t_ns = now
             self.ports.command(now, True)
             self.node.log("warn", f"stopper deploy: {out.cause}")
-        elif not out.deploy and self._deployed:  # an accepted reset
+        elif not out.deploy and self._deployed:  # an accepted reset: retract, re-arm the speed-down
             self._deployed = False
+            self._speed_sent = False
             self.ports.command(now, False)
         if out.speed_down and not self._speed_sent and out.speed_request_m_s is not None:
             self._speed_sent = True

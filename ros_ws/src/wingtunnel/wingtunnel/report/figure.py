@@ -203,8 +203,16 @@ def _stopper(ax: Axes, data: SessionData) -> None:
 
 
 def _displacement_limit_m(data: SessionData) -> float | None:
-    value = data.node_parameters.get("stopper", {}).get("displacement_limit_m")
-    return float(value) if isinstance(value, (int, float)) and value > 0 else None
+    """The limit the recorded stopper applied (its parameters, else the safety default); None without them."""
+    params = data.node_parameters.get("stopper")
+    if not params:
+        return None
+    from wingtunnel.nodes.stopper import effective_displacement
+
+    try:
+        return effective_displacement(params)[0]
+    except (TypeError, ValueError):
+        return None
 
 
 def _lasers(ax: Axes, data: SessionData, sensors: list[str], key: str) -> None:

@@ -370,6 +370,15 @@ class GrowthMonitor:
             self.ar.gap()
             self.envelope.update(None)
 
+    @property
+    def baseline_ready(self) -> bool:
+        """``True`` once the slow window holds ``baseline_s`` of history (63 % of its asymptotic weight).
+
+        Before that the "baseline" is the mean over the short history, which a response diverging since the
+        start of monitoring keeps pace with (its ratio stays near 1.2-1.4 for growth rates of 1-2 1/s), so
+        the ratio says nothing yet."""
+        return self._w_slow * (1.0 - self._lam_slow) >= 1.0 - math.exp(-1.0)
+
     def evaluate(self) -> None:
         """Refresh :attr:`damping_ratio`, :attr:`frequency_hz`, :attr:`growth_rate_1_s`,
         :attr:`envelope_growth_1_s`, :attr:`amplitude_m` (RMS * sqrt 2 over the AR window) and

@@ -84,6 +84,10 @@ class GrowthTrigger:
 
         ready and amplitude_m >= min_amplitude_m and damping_ratio < zeta_deploy
             and (not require_envelope_growth or envelope_growth_1_s > min_growth_rate_1_s)
+            and (not baseline_ready or amplitude_ratio >= min_amplitude_ratio)
+
+    (the baseline ratio only once the slow window holds ``baseline_s`` of history: before that a response
+    diverging since the start of monitoring keeps pace with its own short past)
 
     and the trigger fires when it held on at least ``min_sensors`` sensors at once for ``persistence_evals``
     consecutive evaluations (a real flutter mode shows on every tip sensor; an estimator outlier on one
@@ -174,7 +178,7 @@ class GrowthTrigger:
                 m.amplitude_m >= self.min_amplitude_m
                 and m.damping_ratio < self.zeta_deploy
                 and (not self.require_envelope or m.envelope_growth_1_s > self.min_growth)
-                and (self.min_ratio <= 0 or m.amplitude_ratio >= self.min_ratio)
+                and (self.min_ratio <= 0 or not m.baseline_ready or m.amplitude_ratio >= self.min_ratio)
             )
             self._cond[k] = cond
             if cond:
