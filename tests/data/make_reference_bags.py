@@ -11,8 +11,9 @@ Scenarios
 ---------
 flutter_onset_controller_off
     Above the open-loop flutter speed with the controller off (56 m/s: above the stowed flutter speed, below
-    the airspeed trigger's 1.05 x it): after a 1-cosine gust the flutter mode grows and the growth trigger
-    deploys (at about 3 mm, long before the displacement limit).
+    the airspeed trigger's 1.05 x it): after a 1-cosine gust the flutter mode grows from the start of the run,
+    before the growth trigger's baseline has any history, so the displacement limit deploys (with
+    ``growth.ratio_during_warmup: false`` the growth trigger would, at about 3 mm: tests/bags).
 gusts_subcritical
     Below the flutter speed, Dryden gusts, controller on: no deployment.
 controller_failure
@@ -51,7 +52,7 @@ RECORDED_EXCLUDE = {"/clock", "/tunnel/gust", "/wing/actuators", "/wing/true_sta
 
 SCENARIOS: dict[str, dict[str, Any]] = {
     "flutter_onset_controller_off": {
-        "doc": "controller off above the open-loop flutter speed: growth-trigger deploy",
+        "doc": "controller off above the open-loop flutter speed, diverging from the start: limit deploy",
         "session": {"duration_s": 3.0, "airspeed": {"kind": "constant", "airspeed_m_s": 56.0},
                     "gust": {"type": "one-minus-cosine", "amplitude_rad": 0.0005, "duration_s": 0.1,
                              "start_s": 0.1},

@@ -191,7 +191,10 @@ def test_psd_peak_is_the_dominant_tip_frequency():
     ax = panel(fig, "psd")
     peaks = [float(v) for v in re.findall(r"([0-9.]+)(?:,| Hz)", ax.get_title().split("peaks", 1)[1])]
     assert peaks, ax.get_title()
-    resolution_hz = 1.0 / ((deploy_ns - t0) * 1e-9)  # the PSD cannot resolve better than 1/T
+    # the PSD cannot resolve better than 1/T, nor than its Welch bin (segments of the largest power of 2
+    # samples below one second: ~0.5 s, 1.95 Hz at 1 kHz)
+    fs = 1.0 / dt
+    resolution_hz = max(1.0 / ((deploy_ns - t0) * 1e-9), fs / 2 ** math.floor(math.log2(fs)))
     assert min(abs(p - f_peak) for p in peaks) <= resolution_hz, (peaks, f_peak)
     assert "stowed" in ax.get_title()
 

@@ -95,6 +95,13 @@ _GROWTH = (
         ge=0,
         doc="windowed RMS / baseline RMS the response must exceed (0: off)",
     ),
+    Field(
+        "ratio_during_warmup",
+        bool,
+        True,
+        doc="require min_amplitude_ratio also before the baseline holds baseline_s of history (false: "
+        "catch a divergence present from the start early, at more false alarms near flutter)",
+    ),
     Field("eval_period_s", float, 0.02, gt=0, le=1, doc="period of the damping evaluation"),
     Field(
         "min_sensors",

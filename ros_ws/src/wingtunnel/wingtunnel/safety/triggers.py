@@ -84,10 +84,13 @@ class GrowthTrigger:
 
         ready and amplitude_m >= min_amplitude_m and damping_ratio < zeta_deploy
             and (not require_envelope_growth or envelope_growth_1_s > min_growth_rate_1_s)
-            and (not baseline_ready or amplitude_ratio >= min_amplitude_ratio)
+            and (amplitude_ratio >= min_amplitude_ratio
+                 or (not ratio_during_warmup and not baseline_ready))
 
-    (the baseline ratio only once the slow window holds ``baseline_s`` of history: before that a response
-    diverging since the start of monitoring keeps pace with its own short past)
+    (``ratio_during_warmup: false`` waives the baseline ratio until the slow window holds ``baseline_s`` of
+    history: a response diverging since the start of monitoring keeps pace with its own short past, so it is
+    caught only by the displacement limit; the waiver catches it early but triples the false alarms near the
+    flutter speed in the first ``baseline_s``, docs/safety.md)
 
     and the trigger fires when it held on at least ``min_sensors`` sensors at once for ``persistence_evals``
     consecutive evaluations (a real flutter mode shows on every tip sensor; an estimator outlier on one
@@ -131,6 +134,7 @@ class GrowthTrigger:
         self.require_envelope = bool(cfg["require_envelope_growth"])
         self.min_growth = float(cfg["min_growth_rate_1_s"])
         self.min_ratio = float(cfg["min_amplitude_ratio"])
+        self.waive_ratio_warmup = not bool(cfg["ratio_during_warmup"])
         self.eval_period_ns = round(cfg["eval_period_s"] * 1e9)
         self.persistence = int(cfg["persistence_evals"])
         self.min_sensors = min(int(cfg["min_sensors"]), len(names))
@@ -178,7 +182,11 @@ class GrowthTrigger:
                 m.amplitude_m >= self.min_amplitude_m
                 and m.damping_ratio < self.zeta_deploy
                 and (not self.require_envelope or m.envelope_growth_1_s > self.min_growth)
-                and (self.min_ratio <= 0 or not m.baseline_ready or m.amplitude_ratio >= self.min_ratio)
+                and (
+                    self.min_ratio <= 0
+                    or m.amplitude_ratio >= self.min_ratio
+                    or (self.waive_ratio_warmup and not m.baseline_ready)
+                )
             )
             self._cond[k] = cond
             if cond:
