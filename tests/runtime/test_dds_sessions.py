@@ -126,7 +126,7 @@ def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int) ->
              "--timeout-s", "60", "--json"], capture_output=True, text=True, timeout=180)
 
     first = call("reset")  # waits for the session's stopper to come up
-    assert first.returncode == 1 and "nothing to reset" in json.loads(first.stdout)["message"], first.stderr
+    assert first.returncode == 1 and "nothing to reset" in first.stdout, first.stdout + first.stderr
     dep = call("deploy")
     assert dep.returncode == 0 and json.loads(dep.stdout)["success"], dep.stdout + dep.stderr
     time.sleep(1.0)  # the 100 ms travel is over
@@ -135,5 +135,5 @@ def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int) ->
     th.join(timeout=120)
     assert out, "session did not finish"
     events = [(e["kind"], e["cause"]) for e in out["nodes"]["stopper"]["events"]]  # type: ignore[index]
-    assert ("deploy", "manual") in events and ("reset", None) in events
-    assert out["stopper_cause"] == "manual"
+    assert events.index(("deploy", "manual")) < events.index(("reset", None))
+    assert out["stopper_cause"] == "manual"  # the first deploy's (re-armed, the stopper may deploy again)

@@ -121,6 +121,13 @@ def limit_warnings(cfg: dict[str, Any]) -> list[str]:
     return [] if w is None else [w]
 
 
+def _first_deploy_cause(stopper: dict[str, Any]) -> str | None:
+    """Cause of the stopper's first deploy (the one ``stopper_deployed_at_s`` times); after a reset and a
+    second deploy the stopper's own ``cause`` is the latest one."""
+    first = next((e for e in stopper.get("events") or [] if e.get("kind") == "deploy"), None)
+    return (first.get("cause") if first else stopper.get("cause")) or None
+
+
 def summarize(
     backend: str,
     cfg: dict[str, Any],
@@ -140,7 +147,7 @@ def summarize(
         "rms_tip_displacement_m": float(plant.get("rms_tip_displacement_m", float("nan"))),
         "stopper_deployed": deployed,
         "stopper_deployed_at_s": None if deployed_at is None else float(deployed_at),
-        "stopper_cause": (stopper.get("cause") or None) if deployed else None,
+        "stopper_cause": _first_deploy_cause(stopper) if deployed else None,
         "detection_latency_s": detection_latency_s(cfg, deployed_at),
         "airspeed_final_m_s": plant.get("airspeed_m_s"),
         "controller": {
