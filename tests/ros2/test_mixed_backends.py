@@ -76,7 +76,9 @@ def test_mixed_backends_stopper_deploys_on_flutter(plant_backend: str, tmp_path:
     assert p_sum["backend"] == plant_backend and c_sum["backend"] == s_sum["backend"] == other
     assert p_sum["finished"] is True
     assert c_sum["commands"] > 0 and p_sum["commands"] > 0  # controller -> plant across backends
-    assert s_sum["readings"] > 0 and s_sum["deployed"] is True and s_sum["cause"] == "displacement_limit"
+    # 58 m/s is above 1.05 x the stowed flutter speed (53.5 m/s) with the controller reporting itself off:
+    # the supervisor's airspeed trigger (controller diagnostics and airspeed crossed backends to get there)
+    assert s_sum["readings"] > 0 and s_sum["deployed"] is True and s_sum["cause"] == "airspeed"
     # stopper -> plant across backends: the mass moved to deployed and the tunnel was asked to slow down
     assert p_sum["stopper_position"] == 1.0 and p_sum["speed_requests"] >= 1
-    assert p_sum["max_tip_displacement_m"] > 0.02  # the displacement limit the stopper acted on
+    assert p_sum["max_tip_displacement_m"] < 0.04  # deployed before the oscillation reached the limit

@@ -128,12 +128,13 @@ def test_ros2_bag_play_into_running_stopper_deploys(backend: str, tmp_path: Path
     assert 0.5 * recorded < summary["readings"] <= recorded
     assert summary["deployed"] is True
     assert summary["cause"] == expected["stopper_summary"]["cause"] == "displacement_limit"
-    # the deploy is stamped with the triggering sample's header time: with every sample delivered, the
-    # recorded session's deploy time exactly; samples lost under load move it by a few samples at most
+    # the deploy's sample (header stamp of the newest laser sample when it decided): with every sample
+    # delivered, the recorded session's deploy time exactly (recorded on inproc: stamp = deploy time);
+    # samples lost under load move it by a few samples at most
     if summary["readings"] == recorded:
-        assert summary["deploy_t_ns"] == expected["stopper_summary"]["deploy_t_ns"]
+        assert summary["deploy_stamp_ns"] == expected["stopper_summary"]["deploy_t_ns"]
     else:
-        assert abs(summary["deploy_t_ns"] - expected["stopper_summary"]["deploy_t_ns"]) < 50_000_000
+        assert abs(summary["deploy_stamp_ns"] - expected["stopper_summary"]["deploy_t_ns"]) < 50_000_000
 
 
 def test_ros2_bag_record_mcap_of_dds_session_reads_with_our_tools(tmp_path: Path, ros_env: dict[str, str],
@@ -184,6 +185,7 @@ def test_ros2_bag_record_mcap_of_dds_session_reads_with_our_tools(tmp_path: Path
     out = json.loads(rep.stdout)
     recorded = [e for e in out["recorded_events"] if e["kind"] == "deploy"]
     replayed = [e for e in out["replayed_events"] if e["kind"] == "deploy"]
-    assert recorded and recorded[0]["cause"] == "displacement_limit"
-    assert replayed and replayed[0]["cause"] == "displacement_limit"
+    # controller off at 58 m/s (> 1.05 x the flutter speed): the airspeed trigger, live and replayed
+    assert recorded and recorded[0]["cause"] == "airspeed"
+    assert replayed and replayed[0]["cause"] == "airspeed"
     assert all(out["inputs"][t] == counts[t][1] for t in LASERS)

@@ -109,31 +109,53 @@ def _probe(tmp_path: Path) -> bytes:
     return f.read_bytes() if f.is_file() else b""
 
 
-def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int) -> None:
+def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int, tmp_path: Path) -> None:
     """`wingtunnel stopper deploy|reset --domain-id N` (the dds equivalent of `ros2 service call`) against
     the stopper of a running dds session: nothing to reset (exit 1), manual deploy (0), reset (0)."""
     import sys
-    import threading
 
-    cfg = toy_session(V_FLUTTER - 3.0, backend="dds", duration_s=10.0, dds={"domain_id": domain_id})
-    out: dict[str, object] = {}
-    th = threading.Thread(target=lambda: out.update(run_session(cfg, "dds")), daemon=True)
-    th.start()
+    import yaml
+
+    # well below flutter, light gusts, and only the manual and limit triggers on: each CLI call starts a
+    # Python process (about 1 s of CPU) next to the session's nodes, and on this 2-vCPU VM that has stalled
+    # laser or command delivery past the watchdogs' 100 ms (a genuine stall, which they reported as a
+    # sensor/controller timeout deploy); this test is about the service path, not the watchdogs
+    cfg = toy_session(V_FLUTTER - 8.0, backend="dds", duration_s=10.0, gust_rms_rad=0.002,
+                      dds={"domain_id": domain_id})
+    cfg["stopper"]["safety"] = {k: {"enabled": False} for k in
+                                ("sensor_watchdog", "controller_watchdog", "airspeed", "growth")}
+    session_file = tmp_path / "session.yaml"
+    session_file.write_text(yaml.safe_dump(json.loads(json.dumps(cfg))), encoding="utf-8")
+    # the session in its own process group: whatever fails here, its node processes are stopped
+    sess = subprocess.Popen([sys.executable, "-m", "wingtunnel", "session", str(session_file), "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
 
     def call(action: str) -> subprocess.CompletedProcess[str]:
         return subprocess.run(
             [sys.executable, "-m", "wingtunnel", "stopper", action, "--domain-id", str(domain_id),
              "--timeout-s", "60", "--json"], capture_output=True, text=True, timeout=180)
 
-    first = call("reset")  # waits for the session's stopper to come up
-    assert first.returncode == 1 and "nothing to reset" in first.stdout, first.stdout + first.stderr
-    dep = call("deploy")
-    assert dep.returncode == 0 and json.loads(dep.stdout)["success"], dep.stdout + dep.stderr
-    time.sleep(1.0)  # the 100 ms travel is over
-    res = call("reset")
-    assert res.returncode == 0 and json.loads(res.stdout)["message"] == "reset: armed", res.stdout
-    th.join(timeout=120)
-    assert out, "session did not finish"
-    events = [(e["kind"], e["cause"]) for e in out["nodes"]["stopper"]["events"]]  # type: ignore[index]
+    try:
+        first = call("reset")  # waits for the session's stopper to come up
+        assert first.returncode == 1 and "nothing to reset" in first.stdout, first.stdout + first.stderr
+        dep = call("deploy")
+        if dep.returncode != 0:
+            out_text, err = sess.communicate(timeout=120)
+            events = json.loads(out_text)["nodes"]["stopper"]["events"] if out_text.strip() else err[-2000:]
+            pytest.fail(f"deploy: {dep.stdout.strip()}; the session's stopper events: {events}")
+        time.sleep(1.0)  # the 100 ms travel is over
+        res = call("reset")
+        assert res.returncode == 0 and json.loads(res.stdout)["message"] == "reset: armed", res.stdout
+        out_text, err = sess.communicate(timeout=120)
+    finally:
+        if sess.poll() is None:
+            os.killpg(sess.pid, signal.SIGINT)
+            try:
+                sess.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(sess.pid, signal.SIGKILL)
+    assert sess.returncode == 0, err[-2000:]
+    out = json.loads(out_text)
+    events = [(e["kind"], e["cause"]) for e in out["nodes"]["stopper"]["events"]]
     assert events.index(("deploy", "manual")) < events.index(("reset", None))
     assert out["stopper_cause"] == "manual"  # the first deploy's (re-armed, the stopper may deploy again)

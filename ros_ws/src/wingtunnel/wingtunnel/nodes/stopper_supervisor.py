@@ -78,6 +78,8 @@ class SupervisorStopperNode:
         self._speed_sent = False
         self.run_over = False
         self.readings = 0
+        self._last_stamp_ns: int | None = None
+        self.deploy_stamp_ns: int | None = None
         self.deploy_t_ns: int | None = None
         self.ports.start(self._on_trigger, self._on_reset)
         self.loop = LoopTimer(round(params["tick_period_s"] * 1e9))
@@ -98,9 +100,9 @@ class SupervisorStopperNode:
                 return
             self.readings += 1
             d = displacement_from_range(float(msg.range), float(msg.min_range), float(msg.max_range))
-            self._handle(
-                self.sup.laser_sample(self._now_s(), sensor, d, stamp_s=mk.stamp_ns(msg.header) * 1e-9)
-            )
+            stamp = mk.stamp_ns(msg.header)
+            self._last_stamp_ns = stamp
+            self._handle(self.sup.laser_sample(self._now_s(), sensor, d, stamp_s=stamp * 1e-9))
 
         return cb
 
@@ -163,6 +165,7 @@ class SupervisorStopperNode:
         if out.deploy and not self._deployed:
             self._deployed = True
             self.deploy_t_ns = now
+            self.deploy_stamp_ns = self._last_stamp_ns
             self.ports.command(now, True)
             self.node.log("warn", f"stopper deploy: {out.cause}")
         elif not out.deploy and self._deployed:  # an accepted reset: retract, re-arm the speed-down
@@ -204,6 +207,9 @@ class SupervisorStopperNode:
             "cause": self.sup.cause,
             "state": self.sup.state,
             "deploy_t_ns": self.deploy_t_ns,
+            # header stamp of the newest laser sample at the deploy: the deploy "to the sample", comparable
+            # with a recording whatever the replay's wall clock
+            "deploy_stamp_ns": self.deploy_stamp_ns,
             "run_over": self.run_over,
         }
         out.update(self.loop.summary())
