@@ -159,6 +159,7 @@ def test_dds_controller_killed_above_flutter_deploys_within_the_watchdog_timeout
     assert stopper["deployed"] and stopper["cause"] == "controller_timeout", events
     deploy = next(e for e in stopper["events"] if e["kind"] == "deploy")
     delay = deploy["t_s"] - t_kill
+    print(f"controller killed: deploy {delay * 1e3:.1f} ms later")
     # the last command left at most one 2 ms period before the kill; the watchdog fires at last + timeout
     assert TIMEOUT_S - 0.01 < delay < TIMEOUT_S + 0.05, delay
     assert plant["stopper_command_s"] is not None
