@@ -53,7 +53,9 @@ def test_dds_lqg_on_bounded_above_flutter_and_off_deploys(domain_id: int) -> Non
 
 
 def test_dds_controller_killed_and_restarted(tmp_path: Path, domain_id: int) -> None:
-    cfg = toy_session(V_FLUTTER - 3.0, backend="dds", duration_s=8.0, limit_m=0.05, gust_rms_rad=0.01)
+    # 12 s: the restarted controller (a new Python process: imports, schedule, discovery) needs a few
+    # seconds on a loaded 2-vCPU machine before it commands again
+    cfg = toy_session(V_FLUTTER - 3.0, backend="dds", duration_s=12.0, limit_m=0.05, gust_rms_rad=0.01)
     params = node_parameters(cfg)
     params["plant_sim"]["wait_for_command_s"] = 60.0
     env = session_env(domain_id)
@@ -93,7 +95,7 @@ def test_dds_controller_killed_and_restarted(tmp_path: Path, domain_id: int) -> 
             except subprocess.TimeoutExpired:
                 p.kill()
     plant = json.loads((tmp_path / "plant_sim.summary.json").read_text())
-    assert plant["finished"] and plant["sim_time_s"] == pytest.approx(8.0, abs=0.01)
+    assert plant["finished"] and plant["sim_time_s"] == pytest.approx(12.0, abs=0.01)
     assert plant["command_dropouts"] >= 1 and plant["command_gap_max_ms"] > 500.0  # reported, kept running
     stopper = json.loads((tmp_path / "stopper.summary.json").read_text())
     # the supervisor's controller watchdog saw the gap and deployed (harmless below flutter); the wing above

@@ -150,3 +150,15 @@ def test_reset_service_is_refused_while_a_condition_holds_and_retracts_when_acce
     assert not be.call_service("/stopper/reset", req).success  # nothing to reset
     v1 = _inproc_nodes("v1")
     assert not v1[0].call_service("/stopper/reset", req).success
+
+
+def test_a_command_gap_still_open_at_the_end_of_the_run_is_reported() -> None:
+    """The plant's command_gap_max_ms counts a dropout that lasts to the end of the run (before, only gaps
+    closed by a later command were measured: a controller that died for good showed its last 2 ms gap)."""
+    be, plant, ctl, _ = _inproc_nodes()
+    be.spin(500_000_000)
+    ctl.timer.cancel()  # the controller stops commanding at 0.5 s and never comes back
+    be.spin(2_000_000_000)
+    s = plant.summary()
+    assert plant.finished and s["command_dropouts"] == 1
+    assert s["command_gap_max_ms"] == pytest.approx(1500.0, abs=5.0)

@@ -341,6 +341,7 @@ class PlantSimNode:
         self.finished = False
         self._last_cmd_ns: int | None = None
         self.command_gap_max_ns = 0
+        self._finished_ns: int | None = None
         self.command_dropouts = 0
         self._in_dropout = False
         self.stopper_command_s: float | None = None
@@ -428,6 +429,7 @@ class PlantSimNode:
                     n_pub += self._publish_sample(t0 + (s.steps + lag) * s.dt_ns)
             if self._end_ns is not None and s.t_ns >= self._end_ns:
                 self.finished = True
+                self._finished_ns = now
                 self.publish_diagnostics(now)
             last = self._last_cmd_ns
             if last is not None:
@@ -478,6 +480,16 @@ class PlantSimNode:
         self._tick = k + 1
         return n_pub
 
+    def _command_gap_max_ns(self) -> int:
+        """Longest gap between commands, counting a gap still open at the end of the run (a controller that
+        died and never came back)."""
+        gap = self.command_gap_max_ns
+        last = self._last_cmd_ns
+        if self._in_dropout and last is not None:
+            end = self._finished_ns if self._finished_ns is not None else self.node.now_ns()
+            gap = max(gap, end - last)
+        return gap
+
     def summary(self) -> dict[str, Any]:
         """Figures for /diagnostics and the session summary."""
         s = self.sim
@@ -495,7 +507,7 @@ class PlantSimNode:
                 "model_builds": s.sched.builds,
                 "actuator_saturations": s.actuators.saturations,
                 "command_latency_p99_us": self.cmd_latency.percentile(99) / 1e3,
-                "command_gap_max_ms": self.command_gap_max_ns / 1e6,
+                "command_gap_max_ms": self._command_gap_max_ns() / 1e6,
                 "command_dropouts": self.command_dropouts,
                 "started": self.t_start_ns is not None,
                 "finished": self.finished,
