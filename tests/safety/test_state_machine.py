@@ -116,7 +116,8 @@ def test_airspeed_trigger_only_when_controller_not_ok(controller: str, expect: b
     cfg = {
         "sensors": ["a"],
         "airspeed": {"stowed_flutter_speed_m_s": 30.0, "fraction": 0.9, "persistence_samples": 5},
-        "controller_watchdog": {"enabled": False},
+        # a silent controller (never heard from) counts as not OK after the grace, here 0.5 s
+        "controller_watchdog": {"enabled": False, "startup_grace_s": 0.5},
     }
     sup = Supervisor(cfg)
     for k in range(1000):
@@ -136,11 +137,33 @@ def test_airspeed_trigger_only_when_controller_not_ok(controller: str, expect: b
         assert sup.events[0].cause == "airspeed" and sup.events[0].t_s == pytest.approx(0.705)
 
 
+def test_silent_controller_counts_as_not_ok_only_after_the_startup_grace() -> None:
+    """A controller not heard from at all is not yet "not OK" during controller_watchdog.startup_grace_s
+    (2 s default: DDS discovery of the controller can lag the plant's); a command or a status ends the grace
+    at once. Found on dds: the default session deployed on `airspeed` 1.3 s into a run in which the
+    stopper had not yet received the controller's first command."""
+    cfg = {"sensors": ["a"], "airspeed": {"stowed_flutter_speed_m_s": 30.0, "fraction": 0.9,
+                                          "persistence_samples": 5}}
+    silent = Supervisor(cfg)
+    for k in range(3000):
+        silent.step(k * MS, laser_m=[0.0], airspeed_m_s=31.0)
+    assert silent.events[0].cause == "airspeed"
+    assert silent.events[0].t_s == pytest.approx(2.005)  # 5 samples after the 2 s grace
+    heard = Supervisor(cfg)  # its first command, then silence: the command watchdog, not the grace
+    for k in range(3000):
+        heard.step(k * MS, laser_m=[0.0], airspeed_m_s=31.0, command=k == 10)
+    first = heard.events[0]
+    assert first.cause == "controller_timeout" and first.t_s == pytest.approx(0.111)
+    air = next(e for e in heard.events if e.kind == "trigger" and e.cause == "airspeed")
+    assert air.t_s == pytest.approx(0.115)  # 5 airspeed samples with stale commands, long before 2 s
+
+
 def test_reset_refused_while_airspeed_condition_holds() -> None:
     sup = Supervisor(
         {
             "sensors": ["a"],
             "airspeed": {"stowed_flutter_speed_m_s": 30.0, "fraction": 1.0, "persistence_samples": 1},
+            "controller_watchdog": {"startup_grace_s": 0.0},
         }
     )
     for k in range(300):

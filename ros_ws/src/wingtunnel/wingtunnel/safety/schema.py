@@ -139,6 +139,14 @@ _CONTROLLER = (
     Field("enabled", bool, True, doc="controller command watchdog on"),
     Field("timeout_s", float, 0.1, gt=0, doc="longest allowed gap between controller commands"),
     Field("reaction", str, "deploy", choices=REACTIONS),
+    Field(
+        "startup_grace_s",
+        float,
+        2.0,
+        ge=0,
+        doc="a controller not heard from at all (no command, no diagnostics) counts as not OK only this long "
+        "after the supervisor's first step (DDS discovery of the controller may lag the plant's)",
+    ),
 )
 
 _SENSORS = (

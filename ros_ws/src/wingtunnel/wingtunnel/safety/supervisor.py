@@ -117,6 +117,8 @@ class Supervisor:
         self.controller_on: bool | None = None
         self.controller_healthy: bool | None = None
         self._t_ns: int | None = None
+        self._t0_ns: int | None = None
+        self._controller_grace_ns = round(cfg["controller_watchdog"]["startup_grace_s"] * 1e9)
         self._active: dict[str, bool] = {
             c: False
             for c in (
@@ -160,12 +162,14 @@ class Supervisor:
         return [e.as_dict() for e in self.machine.events]
 
     def controller_ok(self, t_ns: int) -> bool:
-        """Commands fresh, controller not reported off, not reported unhealthy."""
-        return (
-            self.controller_watchdog.fresh(t_ns)
-            and self.controller_on is not False
-            and self.controller_healthy is not False
-        )
+        """Commands fresh, controller not reported off, not reported unhealthy. A controller not heard from
+        at all (no command, no status) counts as OK for ``controller_watchdog.startup_grace_s`` after the
+        first step: on a distributed start the stopper may discover the controller after the plant did."""
+        cw = self.controller_watchdog
+        if cw.last_ns is None and self.controller_on is None and self.controller_healthy is None:
+            t0 = self._t0_ns
+            return t0 is not None and t_ns - t0 <= self._controller_grace_ns
+        return cw.fresh(t_ns) and self.controller_on is not False and self.controller_healthy is not False
 
     def holding_causes(self) -> list[str]:
         """Trigger conditions true right now (a reset is refused while this is not empty)."""
@@ -252,6 +256,8 @@ class Supervisor:
         if self._t_ns is not None and t_ns < self._t_ns:
             t_ns = self._t_ns
         self._t_ns = t_ns
+        if self._t0_ns is None:
+            self._t0_ns = t_ns
         m = self.machine
         n_before = len(m.events)
 
