@@ -48,11 +48,11 @@ def test_ramp_through_flutter_growth_deploys_before_limit_then_decays(wing: tupl
     # the deploy comes near the flutter speed, not far below it
     u_deploy = float(r.airspeed_m_s[round(r.deploy_s * 1000) - 1])
     assert u_deploy > 0.97 * u_f
-    # after the deploy the oscillation decays: 2..3 s later the tip is below 6 mm and below a quarter of
-    # its peak before the deploy
+    # after the deploy the oscillation decays: 2..3 s later the tip is below 6 mm (the deployed wing's own
+    # gust response reaches ~5 mm) and below its level in the second before the deploy
     before = r.tip_max_between(r.deploy_s - 1.0, r.deploy_s)
     after = r.tip_max_between(r.deploy_s + 2.0, r.deploy_s + 3.0)
-    assert after < 6e-3 and after < 0.25 * before
+    assert after < 6e-3 and after < before
     kinds = [e.kind for e in r.events]
     assert kinds[:2] == ["trigger", "deploy"] and "deployed" in kinds and "fault" not in kinds
 
