@@ -102,15 +102,15 @@ def limit_warnings(cfg: dict[str, Any]) -> list[str]:
     if not st["enabled"] or st["logic"] != "supervisor":
         return []
     from wingtunnel.nodes import plant_sim
+    from wingtunnel.nodes.models import load_node_model
     from wingtunnel.nodes.stopper import effective_displacement
     from wingtunnel.safety.headroom import limit_warning
 
     limit, persist = effective_displacement(st)
+    # the session's lasers (validated: each has its range), else the model's with the default range
     default_range = next(f.default for f in plant_sim.LASER_FIELDS if f.name == "measurement_range_m")
-    ranges = [s.get("measurement_range_m") or default_range for s in cfg["sensors"]] or [default_range]
+    ranges = [s["measurement_range_m"] for s in cfg["sensors"]] or [default_range]
     prof = plant_sim.make_profile(cfg["airspeed"])
-    from wingtunnel.nodes.models import load_node_model
-
     try:
         model = load_node_model(cfg["model"], cfg["model_overrides"])
         w = limit_warning(model, prof.extremes()[1], float(limit), 0.5 * min(ranges),

@@ -146,11 +146,10 @@ class SupervisorStopperNode:
 
     def _on_reset(self, request: Any, response: Any) -> Any:
         """``/stopper/reset``: an explicit reset of the latched deploy (refused while a condition holds)."""
-        n = len(self.sup.events)
-        self._handle(self.sup.step(self._now_s(), reset=True))
-        new = self.sup.events[n:]
-        refused = next((e for e in new if e.kind == "reset_refused"), None)
-        accepted = any(e.kind == "reset" for e in new)
+        out = self.sup.step(self._now_s(), reset=True)
+        self._handle(out)
+        refused = next((e for e in out.new_events if e.kind == "reset_refused"), None)
+        accepted = any(e.kind == "reset" for e in out.new_events)
         response.success = accepted
         if accepted:
             response.message = "reset: armed"
