@@ -118,11 +118,13 @@ def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int, tm
 
     import yaml
 
-    # well below flutter, light gusts, and only the manual and limit triggers on: each CLI call starts a
-    # Python process (about 1 s of CPU) next to the session's nodes, and on this 2-vCPU VM that has stalled
+    # well below flutter, light gusts, the default 40 mm limit (not the toy helper's 10 mm, which a loop
+    # slowed by the CLI processes reached once), and only the manual and limit triggers on: each CLI call
+    # starts a Python process (about 1 s of CPU) next to the session's nodes, and on this 2-vCPU VM that has
+    # stalled
     # laser or command delivery past the watchdogs' 100 ms (a genuine stall, which they reported as a
     # sensor/controller timeout deploy); this test is about the service path, not the watchdogs
-    cfg = toy_session(V_FLUTTER - 8.0, backend="dds", duration_s=10.0, gust_rms_rad=0.002,
+    cfg = toy_session(V_FLUTTER - 8.0, backend="dds", duration_s=10.0, gust_rms_rad=0.002, limit_m=0.04,
                       dds={"domain_id": domain_id})
     cfg["stopper"]["safety"] = {k: {"enabled": False} for k in
                                 ("sensor_watchdog", "controller_watchdog", "airspeed", "growth")}
