@@ -35,7 +35,7 @@ def test_dds_lqg_on_bounded_above_flutter_and_off_deploys(domain_id: int) -> Non
     )
     assert on["backend"] == "dds"
     assert on["duration_s"] == pytest.approx(4.0, abs=0.01)
-    assert not on["stopper_deployed"]
+    assert not on["stopper_deployed"], (on["stopper_cause"], on["nodes"]["stopper"].get("events", [])[:3])
     # no trigger at all, also not before the first command (the plant holds t = 0 without publishing the
     # airspeed) or after the run (the plant's process exiting is not a sensor dropout): both deployed once
     assert on["nodes"]["stopper"]["events"] == [] and on["nodes"]["stopper"]["run_over"]
