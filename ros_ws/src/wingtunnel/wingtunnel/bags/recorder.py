@@ -13,15 +13,17 @@ header the rows also carry ``expected_from_stamps`` — the count a publisher on
 nominal rate would have sent between the first and last ``header.stamp`` — which exposes gaps when no
 published count is known, but over-counts when the publisher itself missed deadlines (a slow dds plant).
 
-On dds the recorder's readers keep a deep history (``RECORDER_DEPTH`` samples; history depth is local to
-the reader and does not affect QoS matching), so a recorder that falls briefly behind does not lose samples
-to keep-last overwrites.
+On dds the recorder's readers keep *all* history (history is local to the reader and does not take part in
+QoS matching): a sample the recorder's DDS receive thread got is kept until the recorder's Python loop has
+written it, however far that loop falls behind, so no keep-last overwrite inside the recorder can lose one.
+The samples are written as the CDR bytes that arrived (no decode, no re-encode).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import signal
 import struct
 import sys
@@ -43,7 +45,7 @@ PARAMS_RECORD = "wingtunnel_node_parameters"
 """MCAP metadata record: node name -> JSON of its resolved parameters (used by ``wingtunnel replay``)."""
 
 RECORDER_DEPTH = 1000
-"""History depth of the recorder's readers (keep-last topics)."""
+"""Depth the recorder's readers announce (their history is keep-all; the depth is informational)."""
 
 SESSION_RECORD = "wingtunnel_session"
 """MCAP metadata record: ``start_ns`` (clock of the recorder node at creation = session start on inproc),
@@ -153,9 +155,7 @@ class BagRecorder:
             self.writer.add_topic(spec.name, spec.typename, spec.qos)
             self._stamps[spec.name] = _StampTrack()
             holder: list[Any] = []
-            qos = spec.qos
-            if qos.history == "keep_last" and qos.depth < RECORDER_DEPTH:
-                qos = dataclasses.replace(qos, depth=RECORDER_DEPTH)
+            qos = dataclasses.replace(spec.qos, history="keep_all", depth=RECORDER_DEPTH)
             raw = getattr(self.node, "create_raw_subscription", None)
             if callable(raw):  # dds: CDR bytes straight into the bag, no decode/encode
                 raw(spec.typename, spec.name, self._raw_callback(spec), qos)
@@ -303,6 +303,7 @@ def record_main(args: Any) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     t_end = None if args.duration_s is None else time.monotonic() + float(args.duration_s)
+    cpu0, wall0 = os.times(), time.monotonic()  # the recorder's own CPU from the end of its set-up
     try:
         while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
             if args.backend == "inproc":
@@ -315,8 +316,11 @@ def record_main(args: Any) -> int:
             backend.shutdown()
         except Exception:  # pragma: no cover - best effort
             pass
+    cpu1, wall = os.times(), time.monotonic() - wall0
+    cpu_s = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
     result = {"bag": str(recorder.bag_dir), "topics": {r.topic: r.recorded for r in rows},
-              "rows": [r.as_dict() for r in rows], "errors": recorder.errors}
+              "rows": [r.as_dict() for r in rows], "errors": recorder.errors,
+              "cpu_s": cpu_s, "run_wall_s": wall, "cpu_fraction": cpu_s / wall if wall > 0 else 0.0}
     if args.json:
         print(json.dumps(result))
     else:

@@ -84,6 +84,18 @@ def _signals_held() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+_NOTHING_HELD = contextlib.nullcontext()
+
+
+def _signals_can_interrupt() -> bool:
+    """A signal handler of this process may raise in the middle of a write (Python's default SIGINT handler
+    raises KeyboardInterrupt). Handlers that only set a flag (``wingtunnel bag record``, the node runner)
+    cannot, and then holding the signals for every message — two system calls each — is not needed."""
+    if threading.current_thread() is not threading.main_thread():
+        return False  # Python runs signal handlers in the main thread only
+    return signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
 class BagWriter:
     """Write one rosbag2 bag directory.
 
@@ -199,7 +211,7 @@ class BagWriter:
         pub = log_time_ns if publish_time_ns is None else int(publish_time_ns)
         # Ctrl-C / SIGTERM are held back for the few lines that record one message, so that an interrupt can
         # never leave the MCAP statistics, the chunk and our per-topic counts disagreeing by one message.
-        with self._lock, _signals_held():
+        with self._lock, (_signals_held() if _signals_can_interrupt() else _NOTHING_HELD):
             self._check_open()
             if topic not in self._channels:
                 self._auto_topic(topic)

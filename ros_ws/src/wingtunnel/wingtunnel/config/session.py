@@ -95,6 +95,15 @@ DDS_FIELDS: tuple[Field, ...] = (
     Field("domain_id", int, None, ge=0, le=232, nullable=True, doc="ROS_DOMAIN_ID (null: a free one)"),
     Field("start_timeout_s", float, 30.0, gt=0, le=600, doc="wait for all nodes to come up"),
     Field("realtime_priority", int, 20, ge=0, le=99, doc="SCHED_FIFO priority of the processes (0: off)"),
+    Field(
+        "controller_phase_offset_s",
+        float,
+        0.0001,
+        ge=0,
+        le=0.1,
+        doc="the controller's phase_offset_s in processes on a wall clock (its ticks fall this long after "
+        "nearly every period's laser samples have arrived)",
+    ),
 )
 
 SESSION_SCHEMA: tuple[Field, ...] = (

@@ -56,6 +56,18 @@ PARAMETERS: tuple[Field, ...] = (
     ),
     Field("diagnostics_period_s", float, 1.0, gt=0, le=60),
     Field("phase_lock", bool, True, doc="start the loop at the first laser sample (low, steady latency)"),
+    Field(
+        "phase_offset_s",
+        float,
+        0.0,
+        ge=0,
+        le=0.1,
+        doc="with phase_lock: the loop's deadlines fall this long after the late tail (99th percentile) of "
+        "the laser samples' arrival (arrival - stamp, over arrivals phase_samples .. 2 phase_samples; on a "
+        "wall clock each tick then finds the sample of its period; 0 = lock on the first arrival, as on "
+        "simulated time)",
+    ),
+    Field("phase_samples", int, 400, ge=10, le=100_000, doc="laser arrivals the phase is measured over"),
     Field("sample_timeout_s", float, 0.05, gt=0, le=60, doc="no laser sample this long: a sensor dropout"),
 )
 
@@ -117,6 +129,17 @@ class ControllerNode:
         self._diag_every = max(1, round(params["diagnostics_period_s"] * params["rate_hz"]))
         self._period_s = period_ns * 1e-9
         self.timer: Any = None
+        # phase measurement (wall clock): the first phase_samples arrivals, then one re-phase
+        rephase = params["phase_lock"] and params["phase_offset_s"] > 0
+        self._arrivals = np.zeros(params["phase_samples"], dtype=np.int64)
+        self._phase_skip = params["phase_samples"]
+        self._phase_max = 2 * params["phase_samples"] if rephase else 0
+        self.arrival_delay_p99_us = 0.0
+        self._phase_n = 0
+        self._restart_stats = False
+        self.phase_late_us = 0.0
+        laser_rate = tp.topic_spec(tp.laser_topic(self.sensor_names[0])).rate_hz if self.sensor_names else 0
+        self._laser_period_ns = round(1e9 / laser_rate) if laser_rate > 0 else period_ns
         if not params["phase_lock"]:
             self.timer = node.create_timer(self._period_s, self._on_timer)
 
@@ -125,6 +148,36 @@ class ControllerNode:
         period begins just after a sample set came in (sample-to-command latency ~ transport + execution,
         not a random fraction of the sample period)."""
         self.timer = self.node.create_timer(self._period_s, self._on_timer)
+
+    def _note_arrival(self, now: int, stamp: int) -> None:
+        """Delays ``arrival - stamp`` of laser samples ``phase_samples`` .. ``2 phase_samples`` (after the
+        start-up transient); then :meth:`_rephase` once."""
+        k = self._phase_n - self._phase_skip
+        self._phase_n += 1
+        if k < 0:
+            return
+        self._arrivals[k] = now - stamp
+        if k + 1 == self._arrivals.shape[0]:
+            self._rephase(stamp)
+
+    def _rephase(self, stamp: int) -> None:
+        """Move the loop's deadlines to ``phase_offset_s`` after the late tail of the samples' arrival.
+
+        ``arrival - stamp`` (node clock minus the plant's stamp: transport, the plant's own publishing and
+        any offset between two hosts' clocks) has a 99th percentile ``d99``. Samples are taken on the plant's
+        grid ``stamp + k T``, so at ``stamp + k T + d99`` (node clock) nearly every period's samples are in:
+        the loop's deadlines move there (plus the offset), and its statistics restart (the one shifted
+        period is start-up, not a missed deadline).
+        """
+        d = self._arrivals
+        d99 = float(np.percentile(d, 99))
+        self.phase_late_us = (d99 - float(np.percentile(d, 50))) / 1e3
+        self.arrival_delay_p99_us = d99 / 1e3
+        if self.timer is not None:
+            self.timer.cancel()
+        first = int(stamp + d99 + self.p["phase_offset_s"] * 1e9)
+        self.timer = self.node.create_timer(self._period_s, self._on_timer, first_due_ns=first)
+        self._restart_stats = True
 
     # -- inputs ---------------------------------------------------------------------------------------
     def _make_laser_cb(self, i: int) -> Any:
@@ -147,7 +200,9 @@ class ControllerNode:
             stamp[i] = int(st.sec) * 1_000_000_000 + int(st.nanosec)
             have[i] = True
             new[i] = True
-            self._last_rx_ns = now_ns()
+            now = self._last_rx_ns = now_ns()
+            if self._phase_n < self._phase_max:
+                self._note_arrival(now, stamp[i])
 
         return cb
 
@@ -195,9 +250,11 @@ class ControllerNode:
         fresh = False
         have_all = self._have_all or bool(self._have.all())  # once complete, it stays complete
         self._have_all = have_all
-        if not self._started and have_all:
-            # loop statistics from the first complete sample set on (start-up of the other nodes excluded)
+        if (not self._started and have_all) or self._restart_stats:
+            # loop statistics from the first complete sample set on (start-up of the other nodes excluded),
+            # and again from the re-phased loop's first tick
             self._started = True
+            self._restart_stats = False
             self.loop = LoopTimer(self.loop.period_ns)
             self.loop.begin(now)
         if not have_all:
@@ -243,6 +300,8 @@ class ControllerNode:
                 "stopper_position": self.stopper_position,
                 "sample_gap_max_ms": self.sample_gap_max_ns / 1e6,
                 "sample_dropouts": self.sample_dropouts,
+                "phase_spread_us": self.phase_late_us,
+                "arrival_delay_p99_us": self.arrival_delay_p99_us,
             }
         )
         for i, s in enumerate(self.sensor_names):

@@ -404,7 +404,11 @@ class PlantSimNode:
             if self.p["wait_for_command_s"] == 0:
                 self.t_start_ns = self.t_created_ns  # lockstep: simulated time starts with the node
             elif self._last_cmd_ns is not None or waited >= self.p["wait_for_command_s"] * 1e9:
-                self.t_start_ns = now
+                # simulated time starts at this tick's deadline, not at the (late) instant it ran: the sample
+                # instants t0 + k T then fall on the timer's deadlines, and each sample goes out in the tick
+                # of its own instant instead of up to a period after it
+                st = self.timer.stats
+                self.t_start_ns = now - max(0, st.last_start_ns - st.last_due_ns)
                 node.log("info", "simulation started" + ("" if self._last_cmd_ns else " (no command yet)"))
         t0 = self.t_start_ns
         n_pub = 0

@@ -356,6 +356,8 @@ def _run_processes(
     rt_prio = cfg["dds"]["realtime_priority"] if backend == "dds" else 0
     params["plant_sim"]["wait_for_command_s"] = start_timeout
     params["plant_sim"]["prewarm_speed_down"] = True  # no model builds inside the real-time loop
+    if not params["controller"].get("phase_offset_s"):
+        params["controller"]["phase_offset_s"] = cfg["dds"]["controller_phase_offset_s"]
     with tempfile.TemporaryDirectory(prefix="wingtunnel-session-") as tmp:
         tmpd = Path(tmp)
         procs: dict[str, subprocess.Popen[bytes]] = {}
@@ -441,15 +443,11 @@ def _run_processes(
                 )
             time.sleep(0.3)  # let the last messages reach the recorder
         finally:
-            for p in [*procs.values(), *(x for x in (rec, bridge) if x is not None)]:
-                if p.poll() is None:
-                    p.send_signal(signal.SIGINT)
-            for p in [*procs.values(), *(x for x in (rec, bridge) if x is not None)]:
-                try:
-                    p.wait(timeout=15)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait()
+            # the nodes first (each publishes its last diagnostics as it stops), then the recorder and the
+            # bridge, so that everything published is also recorded
+            _stop_processes(list(procs.values()))
+            time.sleep(0.2 if rec is not None else 0.0)
+            _stop_processes([x for x in (rec, bridge) if x is not None])
         summaries: dict[str, dict[str, Any]] = {}
         for name in procs:
             f = tmpd / f"{name}.summary.json"
@@ -461,6 +459,7 @@ def _run_processes(
                 bag_info = json.loads(out.strip().splitlines()[-1])
             except (ValueError, IndexError):
                 bag_info = {"bag": str(bag), "rows": None}
+            recorder_figures = {k: bag_info.get(k) for k in ("cpu_s", "run_wall_s", "cpu_fraction")}
             if bag_info.get("rows"):
                 from wingtunnel.bags.recorder import reconcile
 
@@ -476,9 +475,25 @@ def _run_processes(
         backend, cfg, summaries["plant_sim"], summaries["controller"], summaries.get("stopper", {}), bag_info
     )
     result["nodes"] = summaries
+    if rec is not None:
+        result["recorder"] = recorder_figures
     if foxglove is not None:
         result["foxglove"] = foxglove
     return result
+
+
+def _stop_processes(procs: list[subprocess.Popen[bytes]], timeout_s: float = 15.0) -> None:
+    """SIGINT to each process still running (a clean stop: summary written, bag closed), then wait; one
+    that does not stop within ``timeout_s`` is killed."""
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
 
 
 def _log_tail(tmpd: Path, name: str) -> str:

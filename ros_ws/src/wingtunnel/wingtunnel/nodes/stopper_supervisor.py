@@ -3,9 +3,16 @@
 Same topics as the first version (:mod:`wingtunnel.nodes.stopper`) plus the supervisor's inputs: laser
 readings (displacement from the Range convention), ``/tunnel/airspeed``, ``/wing/command`` arrivals
 (controller watchdog), the controller's ``/diagnostics`` (``mode`` off -> controller off; level OK ->
-healthy) and ``/stopper/state``. A timer steps the supervisor every ``tick_period_s`` so its watchdogs expire
-on time — from the first laser sample on, so that processes starting in any order do not look like a sensor
-dropout — until the plant reports ``finished`` in its ``/diagnostics`` (the end of the simulated run): from
+healthy) and ``/stopper/state``.
+
+The callbacks only note what arrived; the supervisor is stepped **once per plant sample**: when every
+monitored sensor's reading of one sample instant is in (or a sensor's next reading arrives before the set is
+complete: a lost sample), with everything that arrived since the previous step — as
+:func:`wingtunnel.safety.harness.run_case` (and so ``safety-batch``) steps it. A timer every
+``tick_period_s`` steps it when no sample set did in the last period, so its watchdogs expire on time even
+when the lasers stop — from the first laser sample on, so that processes starting in any order do not look
+like a sensor dropout — until the plant reports ``finished`` in its ``/diagnostics`` (the end of the simulated
+run): from
 then on the supervisor is no longer stepped, so that the plant process exiting is not taken for a sensor
 dropout (a deploy after the run would be reported as the session's). The configuration is
 :func:`wingtunnel.safety.harness.model_safety_config` of the node's model (stowed flutter speed and
@@ -19,8 +26,9 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from wingtunnel.msgs import topics as tp
-from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.models import laser_names, load_node_model
 from wingtunnel.nodes.stopper import StopperPorts, effective_displacement
 from wingtunnel.nodes.timing import LoopTimer
@@ -66,6 +74,16 @@ class SupervisorStopperNode:
         )
         self.sup = Supervisor(supervisor_config(params, sensors))
         self.sensors = list(self.sup.sensors)
+        # inputs since the previous step (fixed buffers)
+        n = len(self.sensors)
+        self._m = np.zeros(n)
+        self._t_s = np.zeros(n)
+        self._present = np.zeros(n, dtype=bool)
+        self._n_present = 0
+        self._command = False
+        self._airspeed: float | None = None
+        self._stopper_position: float | None = None
+        self._last_step_ns = -(1 << 62)
 
         self.ports = StopperPorts(node)
         for sensor in self.sensors:
@@ -78,6 +96,7 @@ class SupervisorStopperNode:
         self._speed_sent = False
         self.run_over = False
         self.readings = 0
+        self.steps = 0
         self._last_stamp_ns: int | None = None
         self.deploy_stamp_ns: int | None = None
         self.deploy_t_ns: int | None = None
@@ -86,6 +105,7 @@ class SupervisorStopperNode:
         self._state_every = max(1, round(params["state_period_s"] / params["tick_period_s"]))
         self._diag_every = max(1, round(params["diagnostics_period_s"] / params["tick_period_s"]))
         self._tick = 0
+        self._tick_ns = round(params["tick_period_s"] * 1e9)
         self.timer = node.create_timer(params["tick_period_s"], self._on_timer)
 
     # -- inputs -------------------------------------------------------------------------------------------
@@ -93,26 +113,45 @@ class SupervisorStopperNode:
         return self.node.now_ns() * 1e-9
 
     def _make_laser_cb(self, sensor: str) -> Any:
-        from wingtunnel.safety.supervisor import displacement_from_range
+        i = self.sensors.index(sensor)
+        m, t_s, present = self._m, self._t_s, self._present
+        n = len(self.sensors)
+        isfinite = math.isfinite
 
         def cb(msg: Any) -> None:
             if self.run_over:
                 return
             self.readings += 1
-            d = displacement_from_range(float(msg.range), float(msg.min_range), float(msg.max_range))
-            stamp = mk.stamp_ns(msg.header)
-            self._last_stamp_ns = stamp
-            self._handle(self.sup.laser_sample(self._now_s(), sensor, d, stamp_s=stamp * 1e-9))
+            if present[i]:  # this sensor's next sample before the set was complete: step with what is in
+                self._step_inputs()
+            r = float(msg.range)
+            # displacement (safety.supervisor.displacement_from_range): +/-inf and nan pass through
+            m[i] = r - 0.5 * (float(msg.min_range) + float(msg.max_range)) if isfinite(r) else r
+            st = msg.header.stamp
+            stamp = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+            t_s[i] = stamp * 1e-9
+            if stamp > (self._last_stamp_ns or 0):
+                self._last_stamp_ns = stamp
+            present[i] = True
+            self._n_present += 1
+            if self._n_present == n:
+                self._step_inputs()
 
         return cb
+
+    def _step_inputs(self) -> None:
+        """One supervisor step now with everything that arrived since the previous one (until the run is
+        over)."""
+        if not self.run_over:
+            self._step_inputs_now(self._now_s())
 
     def _on_airspeed(self, msg: Any) -> None:
         v = float(msg.twist.linear.x)
         if math.isfinite(v):
-            self._step(self._now_s(), airspeed_m_s=v)
+            self._airspeed = v
 
     def _on_command(self, msg: Any) -> None:
-        self._step(self._now_s(), command=True)
+        self._command = True
 
     def _on_diagnostics(self, msg: Any) -> None:
         for st in msg.status:
@@ -130,16 +169,38 @@ class SupervisorStopperNode:
     def _on_stopper_state(self, msg: Any) -> None:
         for name, value in zip(msg.name, msg.position, strict=False):
             if name == "stopper_position" and math.isfinite(value):
-                self._step(self._now_s(), stopper_position=float(value))
+                self._stopper_position = float(value)
 
     def _step(self, t_s: float, **inputs: Any) -> None:
-        """One supervisor step, until the plant's run is over (a manual deploy still goes through)."""
+        """One supervisor step now with ``inputs`` (and whatever else arrived since the previous step), until
+        the plant's run is over."""
         if not self.run_over:
-            self._handle(self.sup.step(t_s, **inputs))
+            self._step_inputs_now(t_s, **inputs)
+
+    def _step_inputs_now(self, t_s: float, **inputs: Any) -> None:
+        lasers = self._n_present > 0
+        out = self.sup.step(
+            t_s,
+            laser_m=self._m if lasers else None,
+            laser_present=self._present if lasers else None,
+            laser_t_s=self._t_s if lasers else None,
+            airspeed_m_s=self._airspeed,
+            command=self._command,
+            stopper_position=self._stopper_position,
+            **inputs,
+        )
+        self._present.fill(False)
+        self._n_present = 0
+        self._command = False
+        self._airspeed = None
+        self._stopper_position = None
+        self._last_step_ns = round(t_s * 1e9)
+        self.steps += 1
+        self._handle(out)
 
     def _on_trigger(self, request: Any, response: Any) -> Any:
         was = self._deployed
-        self._handle(self.sup.step(self._now_s(), manual_deploy=True))
+        self._step_inputs_now(self._now_s(), manual_deploy=True)  # a manual deploy goes through after the run
         response.success = bool(self._deployed and not was)
         response.message = "stopper deploy commanded" if response.success else f"state {self.sup.state}"
         return response
@@ -185,9 +246,10 @@ class SupervisorStopperNode:
     def _on_timer(self) -> None:
         now = self.node.now_ns()
         self.loop.begin(now)
-        # the session starts with the first laser sample (nodes start in any order), ends with the plant's run
-        if self.readings and not self.run_over:
-            self._step(now * 1e-9)
+        # the session starts with the first laser sample (nodes start in any order) and ends with the plant's
+        # run; the watchdog step only when no sample set stepped the supervisor within the last tick
+        if self.readings and not self.run_over and now - self._last_step_ns >= self._tick_ns:
+            self._step_inputs()
         self._tick += 1
         if self._tick % self._state_every == 0:
             self._publish_state(now)
@@ -210,6 +272,7 @@ class SupervisorStopperNode:
             # with a recording whatever the replay's wall clock
             "deploy_stamp_ns": self.deploy_stamp_ns,
             "run_over": self.run_over,
+            "steps": self.steps,
         }
         out.update(self.loop.summary())
         return out

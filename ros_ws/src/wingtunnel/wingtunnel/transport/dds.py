@@ -29,6 +29,7 @@ clock, or with ``use_sim_time`` the latest ``/clock`` (timers then run on simula
 
 from __future__ import annotations
 
+import ctypes
 import heapq
 import itertools
 import logging
@@ -67,7 +68,7 @@ from wingtunnel.transport.cyclone_config import CycloneConfig, default_domain_id
 from wingtunnel.transport.names import dds_service_topics, dds_topic, resolve_name, validate_node_name
 from wingtunnel.transport.params import resolve_parameters
 from wingtunnel.transport.port import RELIABLE_QOS, QoS
-from wingtunnel.transport.timing import PeriodicTimer, timer_period_ns
+from wingtunnel.transport.timing import PeriodicTimer, first_deadline, timer_period_ns
 
 __all__ = ["DdsBackend", "DdsNode", "dds_qos"]
 
@@ -311,10 +312,26 @@ class DdsNode:
         self._backend._publish_discovery()
         return sub
 
-    def create_timer(self, period_s: float, callback: Callable[[], None]) -> DdsTimer:
+    def create_raw_subscription(self, typename: str, topic: str, callback: Callable[[bytes, int], None],
+                                qos: QoS = RELIABLE_QOS) -> DataReader:
+        """Subscribe without decoding: ``callback(cdr_bytes, source_timestamp_ns)`` per sample (the bag
+        recorder writes the bytes as they came; rclpy's ``raw=True`` subscriptions are the same idea)."""
+        full = self._resolve(topic)
+        reader = self._backend._reader(dds_topic(full), typename, qos)
+
+        def handler(data: bytes, info: Any) -> None:
+            callback(data, info.source_timestamp)
+
+        self._backend._add_raw_reader(reader, handler)
+        self._entities.readers.append(reader.guid.bytes)
+        self._backend._publish_discovery()
+        return reader
+
+    def create_timer(self, period_s: float, callback: Callable[[], None], *,
+                     first_due_ns: int | None = None) -> DdsTimer:
         timer = DdsTimer(timer_period_ns(period_s), callback)
         self._timers.append(timer)
-        self._backend._add_timer(timer)
+        self._backend._add_timer(timer, first_due_ns)
         return timer
 
     def create_service(self, srv_typename: str, name: str, callback: Callable[[Any, Any], Any]) -> DdsService:
@@ -379,7 +396,11 @@ class DdsBackend:
         self._topics: dict[str, Topic] = {}
         self._waitset = WaitSet(self.participant)
         self._guard = GuardCondition(self.participant)
-        self._waitset.attach(self._guard)
+        self._drains: dict[int, Callable[[], int]] = {}
+        self._xs = (ctypes.c_void_p * 64)()
+        self._ws_wait = self._waitset._waitset_wait
+        self._ws_ref = self._waitset._ref
+        self._attach(self._guard, self._clear_guard)
         self._subs: list[DdsSubscription] = []
         self._raw_readers: list[tuple[Any, Callable[[bytes, Any], None]]] = []
         self._heap: list[tuple[int, int, DdsTimer]] = []
@@ -429,21 +450,66 @@ class DdsBackend:
         ud = extra_user_data + f"typehash={ros_type_hash(typename)};".encode()
         return DataReader(self.participant, self._topic(dds_name, typename), dds_qos(qos, ud, writer=False))
 
+    def _attach(self, cond: Any, drain: Callable[[], int]) -> None:
+        """Attach ``cond`` to the WaitSet; ``drain()`` takes and dispatches its reader's samples when the
+        wait reports it triggered (the WaitSet returns the attach argument of each triggered condition)."""
+        self._waitset.attach(cond)
+        arg = self._waitset.attached[-1][1]
+        self._drains[ctypes.addressof(arg)] = drain
+        if len(self._drains) > len(self._xs):
+            self._xs = (ctypes.c_void_p * (2 * len(self._drains)))()
+
     def _add_subscription(self, sub: DdsSubscription) -> None:
         self._subs.append(sub)
-        self._waitset.attach(sub.condition)
+        ref, decode, callback = sub._ref, sub.decode, sub.callback
+
+        def drain() -> int:
+            n = 0
+            while True:
+                samples = ddspy_take(ref, _ANY, _BATCH)
+                for data, info in samples:
+                    if info.valid_data:
+                        sub.count += 1
+                        sub.last_source_timestamp_ns = info.source_timestamp
+                        callback(decode(data))
+                        n += 1
+                if len(samples) < _BATCH:
+                    return n
+
+        self._attach(sub.condition, drain)
 
     def _add_raw_reader(self, reader: DataReader, handler: Callable[[bytes, Any], None]) -> None:
         cond = ReadCondition(reader, _ANY)
         self._raw_readers.append((reader, handler))
-        self._waitset.attach(cond)
         reader._wingtunnel_condition = cond  # type: ignore[attr-defined]  # keep alive
+        ref = reader._ref
 
-    def _add_timer(self, timer: DdsTimer) -> None:
+        def drain() -> int:
+            n = 0
+            while True:
+                samples = ddspy_take(ref, _ANY, _BATCH)
+                for data, info in samples:
+                    if info.valid_data:
+                        handler(data, info)
+                        n += 1
+                if len(samples) < _BATCH:
+                    return n
+
+        self._attach(cond, drain)
+
+    def _clear_guard(self) -> int:
+        self._guard.set(False)
+        return 0
+
+    def _add_timer(self, timer: DdsTimer, first_due_ns: int | None = None) -> None:
+        """Schedule ``timer``; ``first_due_ns`` (ROS time) aligns its deadlines (:func:`first_deadline`)."""
         if self.use_sim_time:
-            heapq.heappush(self._sim_heap, (self._sim_now + timer.period_ns, next(self._order), timer))
+            due = first_deadline(self._sim_now, timer.period_ns, first_due_ns)
+            heapq.heappush(self._sim_heap, (due, next(self._order), timer))
         else:
-            heapq.heappush(self._heap, (time.monotonic_ns() + timer.period_ns, next(self._order), timer))
+            mono, ros = time.monotonic_ns(), time.time_ns()
+            due = first_deadline(ros, timer.period_ns, first_due_ns) - ros + mono
+            heapq.heappush(self._heap, (due, next(self._order), timer))
 
     def _next_csid(self) -> bytes:
         x = next(self._csid)
@@ -506,24 +572,23 @@ class DdsBackend:
             out.extend((n.namespace, n.name) for n in nodes)
         return sorted(out)
 
-    def _dispatch(self) -> int:
+    def _wait(self, timeout_ns: int) -> int:
+        """Wait up to ``timeout_ns`` on the WaitSet; then drain only the readers whose condition triggered
+        (one C call instead of a take on every reader); returns the samples dispatched."""
+        xs = self._xs
+        k = self._ws_wait(self._ws_ref, xs, len(xs), timeout_ns)
+        if k <= 0:
+            return 0
         n = 0
-        for sub in self._subs:
-            while True:
-                samples = ddspy_take(sub._ref, _ANY, _BATCH)
-                for data, info in samples:
-                    if info.valid_data:
-                        sub.count += 1
-                        sub.last_source_timestamp_ns = info.source_timestamp
-                        sub.callback(sub.decode(data))
-                        n += 1
-                if len(samples) < _BATCH:
-                    break
-        for reader, handler in self._raw_readers:
-            for data, info in ddspy_take(reader._ref, _ANY, _BATCH):
-                if info.valid_data:
-                    handler(data, info)
-                    n += 1
+        drains = self._drains
+        for j in range(min(k, len(xs))):
+            drain = drains.get(xs[j] or 0)
+            if drain is not None:
+                n += drain()
+        return n
+
+    def _dispatch(self) -> int:
+        n = self._wait(0)
         now = time.monotonic_ns()
         if now >= self._next_graph_check_ns:
             self._next_graph_check_ns = now + 50_000_000
@@ -554,7 +619,6 @@ class DdsBackend:
         margin = self.spin_margin_ns
         stop = self._stop
         ws = self._waitset
-        guard = self._guard
         if not once:
             stop.clear()
         while not stop.is_set():
@@ -584,8 +648,7 @@ class DdsBackend:
                 deadline = until_mono_ns
             wait = deadline - now - margin
             if wait > 0:
-                if ws.wait(wait) and guard.read():
-                    guard.set(False)
+                self._wait(wait)
             elif margin:
                 while mono() < deadline and not ws.wait(0):
                     pass

@@ -38,7 +38,7 @@ from wingtunnel.msgs.typestore import msg_class
 from wingtunnel.transport.names import resolve_name, validate_node_name
 from wingtunnel.transport.params import resolve_parameters
 from wingtunnel.transport.port import RELIABLE_QOS, QoS
-from wingtunnel.transport.timing import PeriodicTimer, timer_period_ns
+from wingtunnel.transport.timing import PeriodicTimer, first_deadline, timer_period_ns
 
 __all__ = ["InprocBackend", "InprocNode"]
 
@@ -207,10 +207,11 @@ class InprocNode:
                 backend._drain()
         return sub
 
-    def create_timer(self, period_s: float, callback: Callable[[], None]) -> InprocTimer:
+    def create_timer(self, period_s: float, callback: Callable[[], None], *,
+                     first_due_ns: int | None = None) -> InprocTimer:
         timer = InprocTimer(timer_period_ns(period_s), callback)
         self._timers.append(timer)
-        self._backend._add_timer(timer)
+        self._backend._add_timer(timer, first_due_ns)
         return timer
 
     def create_service(self, srv_typename: str, name: str,
@@ -304,8 +305,9 @@ class InprocBackend:
             raise TypeError(f"topic {name} has type {t.typename}, not {typename}")
         return t
 
-    def _add_timer(self, timer: InprocTimer) -> None:
-        heapq.heappush(self._heap, (self._now + timer.period_ns, next(self._order), timer))
+    def _add_timer(self, timer: InprocTimer, first_due_ns: int | None = None) -> None:
+        due = first_deadline(self._now, timer.period_ns, first_due_ns)
+        heapq.heappush(self._heap, (due, next(self._order), timer))
 
     def _add_service(self, srv: InprocService) -> None:
         if srv.name in self._services:

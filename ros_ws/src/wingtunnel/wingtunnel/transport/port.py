@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any, Literal, Protocol
 
 from wingtunnel.config.schema import Field
+from wingtunnel.transport.timing import TimerStats
 
 __all__ = [
     "LATCHED_QOS",
@@ -64,9 +65,11 @@ class Client(Protocol):
 
 
 class Timer(Protocol):
-    """A periodic timer on absolute deadlines of the node's clock."""
+    """A periodic timer on absolute deadlines of the node's clock; ``stats`` has the deadline and the start
+    of its latest callback (``last_due_ns``, ``last_start_ns``, on the timer's own clock)."""
 
     period_s: float
+    stats: TimerStats
 
     def cancel(self) -> None: ...
 
@@ -81,7 +84,11 @@ class Node(Protocol):
     def create_subscription(self, typename: str, topic: str, callback: Callable[[Any], None],
                             qos: QoS = RELIABLE_QOS) -> Subscription: ...
 
-    def create_timer(self, period_s: float, callback: Callable[[], None]) -> Timer: ...
+    def create_timer(self, period_s: float, callback: Callable[[], None], *,
+                     first_due_ns: int | None = None) -> Timer:
+        """A periodic timer; its deadlines are ``first_due_ns + k period`` on the node clock when given (the
+        first one still ahead; rclpy: best effort, rcl timers start at creation), else creation + k period."""
+        ...
 
     def create_service(self, srv_typename: str, name: str,
                        callback: Callable[[Any, Any], Any]) -> object: ...

@@ -233,7 +233,9 @@ class RclpyNode:
         holder.topic = holder.sub.topic_name
         return holder
 
-    def create_timer(self, period_s: float, callback: Callable[[], None]) -> RclpyTimer:
+    def create_timer(self, period_s: float, callback: Callable[[], None], *,
+                     first_due_ns: int | None = None) -> RclpyTimer:
+        # rcl timers start at creation: first_due_ns is not applied (best effort, see the port)
         timer = RclpyTimer(self.ros, timer_period_ns(period_s), callback)
         self._timers.append(timer)
         return timer

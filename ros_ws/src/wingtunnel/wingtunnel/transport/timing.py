@@ -13,7 +13,17 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["PeriodicTimer", "TimerStats", "timer_period_ns"]
+__all__ = ["PeriodicTimer", "TimerStats", "first_deadline", "timer_period_ns"]
+
+
+def first_deadline(now_ns: int, period_ns: int, first_due_ns: int | None) -> int:
+    """The first deadline of a timer created at ``now_ns``: ``now + period``, or with ``first_due_ns`` the
+    earliest ``first_due_ns + k period`` after ``now`` (same clock)."""
+    if first_due_ns is None:
+        return now_ns + period_ns
+    if first_due_ns > now_ns:
+        return first_due_ns
+    return first_due_ns + ((now_ns - first_due_ns) // period_ns + 1) * period_ns
 
 
 def timer_period_ns(period_s: float) -> int:

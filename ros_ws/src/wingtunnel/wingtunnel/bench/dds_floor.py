@@ -1,0 +1,237 @@
+"""The DDS floor of a session: bare processes that write and take the session's topics, with no node logic.
+
+For each process of a dds session (``plant_sim``, ``controller``, ``stopper`` and, when the session records,
+``recorder``) one bare process writes the same topics at the same rates with payloads of the same sizes
+(pre-serialized CDR of the session's own messages, written with ``ddspy_write``) and takes every sample of
+the topics that node subscribes to (``ddspy_take``, the bytes dropped), on the same participant set-up, QoS
+and loopback configuration as the nodes (the dds backend creates the entities; the loop is a WaitSet on
+absolute deadlines). Its CPU fraction is what DDS alone costs that process: the floor each node's own CPU is
+compared with in ``wingtunnel bench`` (``cpu_floor_fraction`` beside ``cpu_fraction``).
+
+Which topics each process writes and takes comes from the topic table (:mod:`wingtunnel.msgs.topics`:
+publisher and rate) and :data:`SUBSCRIBES` (what each node subscribes to;
+``tests/bench/test_dds_floor.py`` checks it against the nodes' own subscriptions on inproc).
+
+Run one role: ``python -m wingtunnel.bench.dds_floor ROLE PLAN.json OUT.json`` (the parent writes the plan).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["ROLES", "SUBSCRIBES", "floor_plan", "run_floor"]
+
+ROLES = ("plant_sim", "controller", "stopper", "recorder")
+
+#: Topics each node subscribes to (``lasers``: every laser topic; ``tip_lasers``: the stopper's monitored
+#: ones; ``all``: every topic of the session).
+SUBSCRIBES: dict[str, tuple[str, ...]] = {
+    "plant_sim": ("/wing/command", "/stopper/command", "/tunnel/speed_request"),
+    "controller": ("lasers", "/tunnel/airspeed", "/stopper/state"),
+    "stopper": ("tip_lasers", "/tunnel/airspeed", "/wing/command", "/diagnostics", "/stopper/state"),
+    "recorder": ("all",),
+}
+
+
+def _payloads(state_names: Sequence[str], sensors: Sequence[str]) -> dict[str, bytes]:
+    """One CDR payload per topic, built by the nodes' own message builders (same sizes as a session)."""
+    from wingtunnel.msgs import topics as tp
+    from wingtunnel.msgs.cdr import encoder
+    from wingtunnel.nodes import messages as mk
+
+    t = 1_765_000_000_123_456_789
+    msgs: dict[str, Any] = {}
+    for s in sensors:
+        msgs[tp.laser_topic(s)] = mk.range_msg(t, f"laser_{s}", 0.1, 0.05, 0.15, 1e-10)
+    msgs["/wing/command"] = mk.joint_state(t, tp.COMMAND_NAMES, (1.0, 2.0, 0.01))
+    msgs["/wing/actuators"] = mk.joint_state(t, tp.COMMAND_NAMES, (1.0, 2.0, 0.01))
+    msgs["/wing/true_state"] = mk.joint_state(t, tuple(state_names), [0.001] * len(state_names))
+    msgs["/tunnel/airspeed"] = mk.twist_stamped(t, 57.0)
+    msgs["/tunnel/speed_request"] = mk.twist_stamped(t, 20.0)
+    msgs["/tunnel/gust"] = mk.joint_state(t, ("gust_aoa",), (0.001,))
+    msgs["/stopper/state"] = mk.joint_state(t, ("stopper_position",), (0.0,))
+    msgs["/stopper/command"] = mk.joint_state(t, ("stopper_deploy",), (0.0,))
+    values = {f"key_{i:02d}": f"{i * 1.2345:.5g}" for i in range(10)}
+    msgs["/safety/state"] = mk.diagnostic_array(
+        t, [mk.diagnostic_status("stopper: safety", values, hardware_id="stopper")])
+    values = {f"key_{i:02d}": f"{i * 1.2345:.5g}" for i in range(40)}
+    msgs["/diagnostics"] = mk.diagnostic_array(t, [mk.diagnostic_status("node: loop", values,
+                                                                         hardware_id="node")])
+    out = {}
+    for topic, msg in msgs.items():
+        data = encoder(tp.topic_spec(topic).typename)(msg)
+        out[topic] = data + b"\0" * (-len(data) % 4)
+    return out
+
+
+def floor_plan(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: Sequence[str],
+               controller_rate_hz: float, recorder: bool) -> dict[str, Any]:
+    """What each bare process writes (topic, period, payload) and takes (topics), as JSON-able data."""
+    from wingtunnel.msgs import topics as tp
+
+    payloads = _payloads(state_names, sensors)
+    specs = {s.name: s for s in tp.all_topics(tuple(sensors)) if s.name != "/clock"}
+    roles: dict[str, Any] = {}
+    for role in ROLES:
+        if role == "recorder" and not recorder:
+            continue
+        writes = []
+        for name, spec in specs.items():
+            pub = spec.publisher
+            if pub == role or (pub == "*" and role != "recorder"):
+                rate = controller_rate_hz if name == "/wing/command" else spec.rate_hz
+                writes.append({"topic": name, "typename": spec.typename,
+                               "period_ns": round(1e9 / rate) if rate > 0 else 0,
+                               "payload": payloads[name].hex()})
+        takes: list[str] = []
+        for item in SUBSCRIBES[role]:
+            if item == "all":
+                takes.extend(specs)
+            elif item == "lasers":
+                takes.extend(tp.laser_topic(s) for s in sensors)
+            elif item == "tip_lasers":
+                takes.extend(tp.laser_topic(s) for s in tip_sensors)
+            else:
+                takes.append(item)
+        roles[role] = {"writes": writes,
+                       "takes": [{"topic": t, "typename": specs[t].typename} for t in takes]}
+    return {"roles": roles}
+
+
+def _role_main(role: str, plan_file: Path, out_file: Path) -> int:
+    """One bare process: create the entities, wait for the start instant, loop, write the figures."""
+    from cyclonedds._clayer import ddspy_take, ddspy_write
+    from cyclonedds.core import ReadCondition, WaitSet
+
+    from wingtunnel.msgs import topics as tp
+    from wingtunnel.nodes.realtime import make_realtime
+    from wingtunnel.transport.dds import _ANY, DdsBackend
+    from wingtunnel.transport.names import dds_topic
+
+    plan = json.loads(plan_file.read_text(encoding="utf-8"))
+    me = plan["roles"][role]
+    rt = make_realtime(int(plan["realtime_priority"]) - (5 if role == "recorder" else 0))
+    be = DdsBackend()
+    be.create_node(f"floor_{role}")
+    writers: list[tuple[Any, bytes, int]] = []
+    latched: list[tuple[Any, bytes, int]] = []
+    for w in me["writes"]:
+        spec = tp.topic_spec(w["topic"])
+        writer = be._writer(dds_topic(w["topic"]), w["typename"], spec.qos)
+        writers.append((writer._ref, bytes.fromhex(w["payload"]), int(w["period_ns"])))
+        if int(w["period_ns"]) == 0 and spec.qos.durability == "transient_local":
+            latched.append(writers[-1])
+    readers = []
+    ws = WaitSet(be.participant)
+    for t in me["takes"]:
+        spec = tp.topic_spec(t["topic"])
+        qos = spec.qos
+        if role == "recorder":  # as the recorder: keep-all readers
+            import dataclasses
+            qos = dataclasses.replace(qos, history="keep_all")
+        reader = be._reader(dds_topic(t["topic"]), t["typename"], qos)
+        cond = ReadCondition(reader, _ANY)
+        ws.attach(cond)
+        readers.append((reader._ref, reader, cond))
+    be._publish_discovery()
+    start_ns = int(plan["start_mono_ns"])
+    end_ns = start_ns + int(plan["duration_s"] * 1e9)
+    while time.monotonic_ns() < start_ns:  # discovery and matching before the measurement
+        time.sleep(0.01)
+    refs = [r[0] for r in readers]
+    periodic = [w for w in writers if w[2] > 0]
+    for w in latched:  # the latched stopper command: once, as the stopper does at start (speed requests:
+        ddspy_write(w[0], w[1])  # on event only)
+    due = [start_ns] * len(periodic)
+    taken = 0
+    written = 0
+    cpu0 = os.times()
+    t0 = time.monotonic_ns()
+    mono = time.monotonic_ns
+    while True:
+        now = mono()
+        if now >= end_ns:
+            break
+        for k, w in enumerate(periodic):
+            if due[k] <= now:
+                ddspy_write(w[0], w[1])
+                written += 1
+                due[k] += w[2]
+                if due[k] <= now:  # a late loop skips periods, as the node timers do
+                    due[k] += ((now - due[k]) // w[2] + 1) * w[2]
+        for ref in refs:
+            while True:
+                samples = ddspy_take(ref, _ANY, 64)
+                taken += len(samples)
+                if len(samples) < 64:
+                    break
+        nxt = min(due) if due else end_ns
+        wait = min(nxt, end_ns) - mono()
+        if wait > 0:
+            ws.wait(wait)
+    cpu1 = os.times()
+    wall = (mono() - t0) / 1e9
+    busy = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
+    out = {"role": role, "cpu_s": busy, "wall_s": wall, "cpu_fraction": busy / wall if wall > 0 else 0.0,
+           "written": written, "taken": taken, "realtime": rt}
+    out_file.write_text(json.dumps(out), encoding="utf-8")
+    be.shutdown()
+    return 0
+
+
+def run_floor(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: Sequence[str],
+              controller_rate_hz: float, duration_s: float, *, recorder: bool, realtime_priority: int,
+              workdir: Path, settle_s: float = 2.0) -> dict[str, Any]:
+    """Run the bare processes together for ``duration_s`` (after ``settle_s`` of discovery); per-role
+    figures: ``cpu_fraction``, messages written and taken."""
+    from wingtunnel.nodes.session_run import free_domain_id, session_env
+
+    plan = floor_plan(state_names, sensors, tip_sensors, controller_rate_hz, recorder)
+    plan["duration_s"] = float(duration_s)
+    plan["realtime_priority"] = int(realtime_priority)
+    workdir.mkdir(parents=True, exist_ok=True)
+    env = session_env(free_domain_id() + 1)
+    plan_file = workdir / "floor-plan.json"
+    plan["start_mono_ns"] = time.monotonic_ns() + int((settle_s + 1.5) * 1e9)  # interpreters start first
+    plan_file.write_text(json.dumps(plan), encoding="utf-8")
+    procs = {}
+    for role in plan["roles"]:
+        procs[role] = subprocess.Popen(
+            [sys.executable, "-m", "wingtunnel.bench.dds_floor", role, str(plan_file),
+             str(workdir / f"floor-{role}.json")],
+            env=env, stdout=subprocess.DEVNULL, stderr=(workdir / f"floor-{role}.log").open("wb"))
+    limit = settle_s + duration_s + 30.0
+    results: dict[str, Any] = {}
+    for role, p in procs.items():
+        try:
+            p.wait(timeout=limit)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+        f = workdir / f"floor-{role}.json"
+        results[role] = json.loads(f.read_text(encoding="utf-8")) if f.is_file() else {"error": p.returncode}
+    return results
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) != 3 or args[0] not in ROLES:
+        print("usage: python -m wingtunnel.bench.dds_floor ROLE PLAN.json OUT.json", file=sys.stderr)
+        return 2
+    return _role_main(args[0], Path(args[1]), Path(args[2]))
+
+
+def floor_fractions(results: Mapping[str, Any]) -> dict[str, float]:
+    """``{role: cpu_fraction}`` of :func:`run_floor`'s results."""
+    return {k: float(v.get("cpu_fraction", 0.0)) for k, v in results.items() if "cpu_fraction" in v}
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
