@@ -124,7 +124,9 @@ def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int, tm
     # stalled
     # laser or command delivery past the watchdogs' 100 ms (a genuine stall, which they reported as a
     # sensor/controller timeout deploy); this test is about the service path, not the watchdogs
-    cfg = toy_session(V_FLUTTER - 8.0, backend="dds", duration_s=10.0, gust_rms_rad=0.002, limit_m=0.04,
+    # the session runs far longer than the CLI calls need and is ended by SIGINT once they are done (a
+    # session interrupted prints its summary): the calls cannot race the session's end
+    cfg = toy_session(V_FLUTTER - 8.0, backend="dds", duration_s=600.0, gust_rms_rad=0.002, limit_m=0.04,
                       dds={"domain_id": domain_id})
     cfg["stopper"]["safety"] = {k: {"enabled": False} for k in
                                 ("sensor_watchdog", "controller_watchdog", "airspeed", "growth")}
@@ -150,6 +152,7 @@ def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int, tm
         time.sleep(1.0)  # the 100 ms travel is over
         res = call("reset")
         assert res.returncode == 0 and json.loads(res.stdout)["message"] == "reset: armed", res.stdout
+        sess.send_signal(signal.SIGINT)  # the session process only: it stops its nodes itself
         out_text, err = sess.communicate(timeout=120)
     finally:
         if sess.poll() is None:
@@ -158,8 +161,9 @@ def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int, tm
                 sess.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 os.killpg(sess.pid, signal.SIGKILL)
-    assert sess.returncode == 0, err[-2000:]
+    assert sess.returncode == 130, err[-2000:]  # interrupted, with its summary
     out = json.loads(out_text)
+    assert out["interrupted"]
     events = [(e["kind"], e["cause"]) for e in out["nodes"]["stopper"]["events"]]
     assert events.index(("deploy", "manual")) < events.index(("reset", None))
     assert out["stopper_cause"] == "manual"  # the first deploy's (re-armed, the stopper may deploy again)

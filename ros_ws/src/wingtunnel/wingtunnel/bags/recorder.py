@@ -268,6 +268,9 @@ def record_main(args: Any) -> int:
     """``wingtunnel bag record``: record from a backend in this process until SIGINT/SIGTERM or duration."""
     from wingtunnel.errors import ConfigError
     from wingtunnel.msgs.topics import topic_spec
+    from wingtunnel.nodes.lifeline import die_with_parent
+
+    die_with_parent()  # started by a session: close the bag and stop when the session process dies
     try:
         from wingtunnel.transport import create_backend
     except ImportError:

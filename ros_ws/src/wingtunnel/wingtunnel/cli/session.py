@@ -139,7 +139,8 @@ def _stopper_text(s: dict[str, Any]) -> str:
 def format_summary(s: dict[str, Any]) -> str:
     c = s["controller"]
     lines = [
-        f"session on {s['backend']}: model {s['model']}, {s['duration_s']:.2f} s",
+        f"session on {s['backend']}: model {s['model']}, {s['duration_s']:.2f} s"
+        + (" (interrupted: stopped before its end)" if s.get("interrupted") else ""),
         f"  tip displacement: max {s['max_tip_displacement_m'] * 1e3:.3f} mm, "
         f"rms {s['rms_tip_displacement_m'] * 1e3:.3f} mm",
         "  stopper: " + _stopper_text(s),
@@ -194,4 +195,4 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
     else:
         print(format_summary(summary))
-    return 0
+    return 130 if summary.get("interrupted") else 0

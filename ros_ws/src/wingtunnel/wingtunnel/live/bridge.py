@@ -50,7 +50,10 @@ def _spin(backend: Any, seconds: float) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from wingtunnel.nodes.lifeline import die_with_parent
     from wingtunnel.transport import create_backend
+
+    die_with_parent()  # started by a session: stop when the session process dies
 
     options: dict[str, Any] = {}
     if args.backend == "dds":

@@ -14,19 +14,22 @@ The summary (:func:`summarize`) is what ``wingtunnel session --json`` prints.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 from wingtunnel.config.session import node_parameters
 from wingtunnel.errors import ConfigError
+from wingtunnel.nodes.lifeline import PARENT_ENV, signals_as_interrupt
 from wingtunnel.nodes.models import laser_names
 from wingtunnel.nodes.realtime import make_realtime
 
@@ -229,9 +232,10 @@ def run_session(
     bag = _bag_dir(cfg)
     if bag is not None:
         _preflight(bag, cfg, sensors)
-    if backend == "inproc":
-        return _run_inproc(cfg, params, sensors, bag, progress, live)
-    return _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command)
+    with signals_as_interrupt():  # SIGTERM / SIGHUP stop a session as Ctrl-C does
+        if backend == "inproc":
+            return _run_inproc(cfg, params, sensors, bag, progress, live)
+        return _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command)
 
 
 def _run_inproc(
@@ -306,6 +310,7 @@ def session_env(domain_id: int) -> dict[str, str]:
     """Node process environment: private domain, loopback Cyclone (backend default), 1 BLAS thread."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
+    env[PARENT_ENV] = str(os.getpid())  # the children stop when this process dies (nodes.lifeline)
     env.pop("CYCLONEDDS_URI", None)
     env.update({"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"})
     return env
@@ -358,6 +363,7 @@ def _run_processes(
     params["plant_sim"]["prewarm_speed_down"] = True  # no model builds inside the real-time loop
     if not params["controller"].get("phase_offset_s"):
         params["controller"]["phase_offset_s"] = cfg["dds"]["controller_phase_offset_s"]
+    interrupted = False
     with tempfile.TemporaryDirectory(prefix="wingtunnel-session-") as tmp:
         tmpd = Path(tmp)
         procs: dict[str, subprocess.Popen[bytes]] = {}
@@ -424,30 +430,25 @@ def _run_processes(
             plant = procs["plant_sim"]
             t0 = time.monotonic()
             limit = start_timeout + 3.0 * cfg["duration_s"] + 30.0
-            while plant.poll() is None:
-                el = time.monotonic() - t0
-                if el > limit:
-                    raise ConfigError(
-                        f"session: the plant did not finish within {limit:.0f} s (see dds.start_timeout_s)"
-                    )
-                for name, p in procs.items():
-                    if name != "plant_sim" and p.poll() is not None and p.returncode not in (0, None):
-                        err = _log_tail(tmpd, name)
-                        raise ConfigError(f"session: node {name} exited with {p.returncode}: {err}")
-                if progress is not None:
-                    progress(min(el, cfg["duration_s"]), cfg["duration_s"])
-                time.sleep(0.1)
-            if plant.returncode != 0:
+            try:
+                interrupted = _wait_for_plant(plant, procs, tmpd, cfg, t0, limit, progress)
+            except KeyboardInterrupt:  # Ctrl-C, SIGTERM, SIGHUP: stop every process, keep the summary
+                interrupted = True
+            if interrupted:
+                print("wingtunnel session: interrupted: stopping the nodes, closing the bag", file=sys.stderr)
+            elif plant.returncode != 0:
                 raise ConfigError(
                     f"session: plant_sim exited with {plant.returncode}: {_log_tail(tmpd, 'plant_sim')}"
                 )
-            time.sleep(0.3)  # let the last messages reach the recorder
+            else:
+                time.sleep(0.3)  # let the last messages reach the recorder
         finally:
             # the nodes first (each publishes its last diagnostics as it stops), then the recorder and the
-            # bridge, so that everything published is also recorded
-            _stop_processes(list(procs.values()))
-            time.sleep(0.2 if rec is not None else 0.0)
-            _stop_processes([x for x in (rec, bridge) if x is not None])
+            # bridge, so that everything published is also recorded; a second Ctrl-C does not cut this short
+            with _interrupts_ignored():
+                _stop_processes(list(procs.values()))
+                time.sleep(0.2 if rec is not None else 0.0)
+                _stop_processes([x for x in (rec, bridge) if x is not None])
         summaries: dict[str, dict[str, Any]] = {}
         for name in procs:
             f = tmpd / f"{name}.summary.json"
@@ -474,12 +475,48 @@ def _run_processes(
     result = summarize(
         backend, cfg, summaries["plant_sim"], summaries["controller"], summaries.get("stopper", {}), bag_info
     )
+    if interrupted:
+        result["interrupted"] = True
     result["nodes"] = summaries
     if rec is not None:
         result["recorder"] = recorder_figures
     if foxglove is not None:
         result["foxglove"] = foxglove
     return result
+
+
+def _wait_for_plant(plant: subprocess.Popen[bytes], procs: dict[str, subprocess.Popen[bytes]], tmpd: Path,
+                    cfg: dict[str, Any], t0: float, limit: float, progress: Progress | None) -> bool:
+    """Wait for the plant process to end its run (the session's length); a node failing on its way is a
+    one-line error. Returns ``False`` (not interrupted)."""
+    while plant.poll() is None:
+        el = time.monotonic() - t0
+        if el > limit:
+            raise ConfigError(
+                f"session: the plant did not finish within {limit:.0f} s (see dds.start_timeout_s)"
+            )
+        for name, p in procs.items():
+            if name != "plant_sim" and p.poll() is not None and p.returncode not in (0, None):
+                err = _log_tail(tmpd, name)
+                raise ConfigError(f"session: node {name} exited with {p.returncode}: {err}")
+        if progress is not None:
+            progress(min(el, cfg["duration_s"]), cfg["duration_s"])
+        time.sleep(0.1)
+    return False
+
+
+@contextlib.contextmanager
+def _interrupts_ignored() -> Iterator[None]:
+    """SIGINT, SIGTERM and SIGHUP ignored in the block (main thread only)."""
+    previous: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            previous[sig] = signal.signal(sig, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        for sig_num, handler in previous.items():
+            signal.signal(sig_num, handler)
 
 
 def _stop_processes(procs: list[subprocess.Popen[bytes]], timeout_s: float = 15.0) -> None:

@@ -668,6 +668,18 @@ class DdsBackend:
         """Stop spinning and delete the participant (its endpoints disappear from the DDS graph)."""
         self.stop()
         with self._lock:
+            # every sample written reaches every matched reliable reader before the writers go (a sample whose
+            # first transmission was lost is repaired only while its writer exists): at most 1 s in all
+            t_end = time.monotonic_ns() + 1_000_000_000
+            for node in self.nodes:
+                for pub in node.publishers:
+                    left = t_end - time.monotonic_ns()
+                    if left <= 0:
+                        break
+                    try:
+                        pub.writer.wait_for_acks(left)
+                    except Exception:  # pragma: no cover - a writer already gone
+                        pass
             self.nodes.clear()
             try:
                 self._publish_discovery()

@@ -116,9 +116,11 @@ def run_node(node: str | ModuleType, backend: str = "dds", parameters: Mapping[s
     garbage collector after set-up; ``disable_gc`` also disables it for the run (no collection pause in a
     control period; re-enabled on exit).
     """
+    from wingtunnel.nodes.lifeline import die_with_parent
     from wingtunnel.nodes.realtime import lock_current_memory, make_realtime
     from wingtunnel.transport import create_backend
 
+    die_with_parent()  # started by a session: stop (SIGTERM, a clean stop) when the session process dies
     rt = make_realtime(realtime_priority)
     be = create_backend(backend, **dict(backend_options or {}))
     previous = {}
