@@ -314,6 +314,9 @@ def record_main(args: Any) -> int:
             else:
                 _spin_wall(backend, 0.1)
     finally:
+        drain = getattr(backend, "drain", None)
+        if callable(drain):  # what the readers still hold goes into the bag before it is closed
+            drain()
         rows = recorder.close()
         try:
             backend.shutdown()

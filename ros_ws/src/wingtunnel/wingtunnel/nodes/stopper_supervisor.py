@@ -81,6 +81,7 @@ class SupervisorStopperNode:
         self._present = np.zeros(n, dtype=bool)
         self._n_present = 0
         self._command = False
+        self._command_t_s = 0.0
         self._airspeed: float | None = None
         self._stopper_position: float | None = None
         self._last_step_ns = -(1 << 62)
@@ -152,6 +153,7 @@ class SupervisorStopperNode:
 
     def _on_command(self, msg: Any) -> None:
         self._command = True
+        self._command_t_s = self._now_s()
 
     def _on_diagnostics(self, msg: Any) -> None:
         for st in msg.status:
@@ -186,6 +188,7 @@ class SupervisorStopperNode:
             laser_t_s=self._t_s if lasers else None,
             airspeed_m_s=self._airspeed,
             command=self._command,
+            command_t_s=self._command_t_s if self._command else None,
             stopper_position=self._stopper_position,
             **inputs,
         )

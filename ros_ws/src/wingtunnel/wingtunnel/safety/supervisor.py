@@ -215,6 +215,7 @@ class Supervisor:
         laser_t_s: Sequence[float] | np.ndarray | None = None,
         airspeed_m_s: float | None = None,
         command: bool = False,
+        command_t_s: float | None = None,
         controller_on: bool | None = None,
         controller_healthy: bool | None = None,
         manual_deploy: bool = False,
@@ -241,6 +242,9 @@ class Supervisor:
             Airspeed sample, or ``None`` if none arrived.
         command
             A controller command arrived.
+        command_t_s
+            Arrival time of the latest of those commands (default ``t_s``): a node that steps once per sample
+            set keeps the controller watchdog's clock exact to the arrival.
         controller_on
             The controller reports itself on (``True``) or off (``False``); ``None`` = no news.
         controller_healthy
@@ -269,7 +273,8 @@ class Supervisor:
         if controller_healthy is not None:
             self.controller_healthy = bool(controller_healthy)
         if command:
-            self.controller_watchdog.command(t_ns)
+            arrived = t_ns if command_t_s is None else min(t_ns, round(command_t_s * 1e9))
+            self.controller_watchdog.command(arrived)
 
         # laser samples
         sw = self.sensor_watchdog

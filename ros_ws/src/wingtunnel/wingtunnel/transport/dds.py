@@ -656,6 +656,21 @@ class DdsBackend:
                 self._dispatch()
                 break
 
+    def drain(self, quiet_s: float = 0.1, max_s: float = 2.0) -> int:
+        """Dispatch what is still queued in the readers, until nothing arrived for ``quiet_s`` (at most
+        ``max_s``); timers do not run. For a recorder stopping: what was received is written, not dropped.
+        Returns the samples dispatched."""
+        n = 0
+        self._guard.set(False)  # a stop() request would end the wait at once
+        t_end = time.monotonic_ns() + int(max_s * 1e9)
+        quiet_ns = int(quiet_s * 1e9)
+        while time.monotonic_ns() < t_end:
+            k = self._wait(quiet_ns)
+            n += k
+            if k == 0:
+                break
+        return n
+
     def stop(self) -> None:
         """Make :meth:`spin` return (thread- and signal-safe)."""
         self._stop.set()
