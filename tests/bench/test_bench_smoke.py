@@ -1,7 +1,7 @@
 """Smoke test of ``wingtunnel bench --quick --json``: it runs and prints the JSON contract with numbers.
 
 The figures themselves are not asserted (they depend on the machine and its load); the goal verdicts are
-checked against the bounds of issue 7 written out here, independently of wingtunnel.bench.goals.
+checked against the bounds of issues 7 and 13 written out here, independently of wingtunnel.bench.goals.
 """
 
 from __future__ import annotations
@@ -61,6 +61,16 @@ def test_quick_json_contract(quick_result: dict) -> None:
             assert _number(loop[f]), (rate, f)
         assert 0.0 <= loop["deadline_miss_fraction"] <= 1.0
         assert loop["periods"] > 0  # the controller loop really ran
+        # issue 13: each process's CPU beside its DDS floor (same keys), the recorder included
+        assert set(loop["cpu_fraction"]) == set(loop["cpu_floor_fraction"]) == {*NODES, "recorder"}
+        for k, v in loop["cpu_floor_fraction"].items():
+            assert _number(v) and 0.0 < v < 2.0, (rate, k, v)
+            assert loop["floor"][k]["taken"] > 0 or (k == "plant_sim" and loop["floor"][k]["written"] > 0)
+        # the floor's bare processes took every sample their node would have (same topics and rates)
+        assert loop["floor"]["recorder"]["taken"] > loop["floor"]["controller"]["taken"]
+        assert loop["messages_recorded"] <= loop["messages_published"] + 10  # published counts are known
+        assert loop["messages_lost"] == sum(max(0, t["published"] - t["recorded"]) for t in loop["topics"]
+                                            if t["published"] is not None)
     for node in NODES:
         assert _number(r["peak_rss_mb"][node]) and r["peak_rss_mb"][node] > 0
     assert len(r["load_avg_before"]) == 3 and all(_number(x) for x in r["load_avg_before"])
@@ -72,17 +82,28 @@ def test_quick_json_contract(quick_result: dict) -> None:
 def test_quick_goal_verdicts_follow_the_issue_bounds(quick_result: dict) -> None:
     r = quick_result
     loop = r["dds_loop"]["1000"]
+    floor = r["lockstep_speed_x"]["numpy_floor_session_rates"]
     expected = {
-        "dds 1 kHz deadline misses": loop["deadline_miss_fraction"] < 0.001,
+        "dds 1 kHz deadline misses": loop["deadline_miss_fraction"] < 0.005,
         "dds 1 kHz period jitter p99": loop["jitter_p99_us"] < 200.0,
         "dds 1 kHz sample-to-command latency p99": loop["latency_p99_us"] < 1000.0,
-        "lockstep without recording": r["lockstep_speed_x"]["no_recording"] >= 100.0,
-        "lockstep with recording": r["lockstep_speed_x"]["recording"] >= 20.0,
+        "lockstep without recording / numpy floor at session rates":
+            r["lockstep_speed_x"]["no_recording"] >= 0.5 * floor,
+        "lockstep with recording / numpy floor at session rates":
+            r["lockstep_speed_x"]["recording"] >= 0.3 * floor,
         "controller step p99": r["controller_step_us"]["p99"] < 50.0,
         "controller step / numpy floor (p50)":
             r["controller_step_us"]["p50"] / r["controller_step_floor_us"]["p50"] < 3.0,
     }
+    for key, label, misses in (("500", "dds 500 Hz", 0.001), ("1000", "dds 1 kHz", 0.005)):
+        d = r["dds_loop"][key]
+        expected[f"{label} deadline misses"] = d["deadline_miss_fraction"] < misses
+        expected[f"{label} all processes CPU, recorder on"] = sum(d["cpu_fraction"].values()) <= 1.0
+        expected[f"{label} worst node CPU / its DDS floor"] = all(
+            d["cpu_fraction"][k] <= 3.0 * v for k, v in d["cpu_floor_fraction"].items())
+        expected[f"{label} messages lost (published - recorded)"] = d["messages_lost"] == 0
     got = {g["goal"]: g["verdict"] for g in r["goals"]}
+    assert got["dds 500 Hz 60 s deadline misses"] == "n/a"  # the minute-long run is not in --quick
     for name, ok in expected.items():
         assert got[name] == ("PASS" if ok else "MISS"), name
 

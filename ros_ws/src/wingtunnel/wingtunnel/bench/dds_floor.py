@@ -122,9 +122,11 @@ def _role_main(role: str, plan_file: Path, out_file: Path) -> int:
     be.create_node(f"floor_{role}")
     writers: list[tuple[Any, bytes, int]] = []
     latched: list[tuple[Any, bytes, int]] = []
+    keep: list[Any] = []
     for w in me["writes"]:
         spec = tp.topic_spec(w["topic"])
         writer = be._writer(dds_topic(w["topic"]), w["typename"], spec.qos)
+        keep.append(writer)  # the DataWriter object owns the DDS entity: it must outlive the loop
         writers.append((writer._ref, bytes.fromhex(w["payload"]), int(w["period_ns"])))
         if int(w["period_ns"]) == 0 and spec.qos.durability == "transient_local":
             latched.append(writers[-1])
@@ -141,10 +143,18 @@ def _role_main(role: str, plan_file: Path, out_file: Path) -> int:
         ws.attach(cond)
         readers.append((reader._ref, reader, cond))
     be._publish_discovery()
-    start_ns = int(plan["start_mono_ns"])
-    end_ns = start_ns + int(plan["duration_s"] * 1e9)
-    while time.monotonic_ns() < start_ns:  # discovery and matching before the measurement
+    # discovery first: every reader matched to its writer, then ready; the parent says when to start
+    t_give_up = time.monotonic() + 60.0
+    while time.monotonic() < t_give_up and not all(r[1].get_matched_publications() for r in readers):
+        time.sleep(0.05)
+    (out_file.parent / f"floor-{role}.ready").write_text("1", encoding="utf-8")
+    go = out_file.parent / "floor.go"
+    while not go.is_file() and time.monotonic() < t_give_up + 30.0:
         time.sleep(0.01)
+    start_ns = int(go.read_text(encoding="utf-8")) if go.is_file() else time.monotonic_ns()
+    end_ns = start_ns + int(plan["duration_s"] * 1e9)
+    while time.monotonic_ns() < start_ns:
+        time.sleep(0.001)
     refs = [r[0] for r in readers]
     periodic = [w for w in writers if w[2] > 0]
     for w in latched:  # the latched stopper command: once, as the stopper does at start (speed requests:
@@ -161,7 +171,8 @@ def _role_main(role: str, plan_file: Path, out_file: Path) -> int:
             break
         for k, w in enumerate(periodic):
             if due[k] <= now:
-                ddspy_write(w[0], w[1])
+                if ddspy_write(w[0], w[1]) < 0:
+                    raise RuntimeError("ddspy_write failed")
                 written += 1
                 due[k] += w[2]
                 if due[k] <= now:  # a late loop skips periods, as the node timers do
@@ -169,6 +180,8 @@ def _role_main(role: str, plan_file: Path, out_file: Path) -> int:
         for ref in refs:
             while True:
                 samples = ddspy_take(ref, _ANY, 64)
+                if isinstance(samples, int):  # an error code: the entity is gone
+                    raise RuntimeError(f"ddspy_take failed ({samples})")
                 taken += len(samples)
                 if len(samples) < 64:
                     break
@@ -197,9 +210,10 @@ def run_floor(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: S
     plan["duration_s"] = float(duration_s)
     plan["realtime_priority"] = int(realtime_priority)
     workdir.mkdir(parents=True, exist_ok=True)
+    for stale in (*workdir.glob("floor-*.ready"), *workdir.glob("floor-*.json"), workdir / "floor.go"):
+        stale.unlink(missing_ok=True)
     env = session_env(free_domain_id() + 1)
     plan_file = workdir / "floor-plan.json"
-    plan["start_mono_ns"] = time.monotonic_ns() + int((settle_s + 1.5) * 1e9)  # interpreters start first
     plan_file.write_text(json.dumps(plan), encoding="utf-8")
     procs = {}
     for role in plan["roles"]:
@@ -207,7 +221,14 @@ def run_floor(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: S
             [sys.executable, "-m", "wingtunnel.bench.dds_floor", role, str(plan_file),
              str(workdir / f"floor-{role}.json")],
             env=env, stdout=subprocess.DEVNULL, stderr=(workdir / f"floor-{role}.log").open("wb"))
-    limit = settle_s + duration_s + 30.0
+    t_end = time.monotonic() + 90.0  # every process discovered its peers (or gave up)
+    while time.monotonic() < t_end and not all((workdir / f"floor-{r}.ready").is_file() for r in procs):
+        if any(p.poll() is not None for p in procs.values()):
+            break
+        time.sleep(0.05)
+    time.sleep(settle_s)  # the reverse matches (writers to readers) settle too
+    (workdir / "floor.go").write_text(str(time.monotonic_ns() + 200_000_000), encoding="utf-8")
+    limit = duration_s + 60.0
     results: dict[str, Any] = {}
     for role, p in procs.items():
         try:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -43,11 +44,18 @@ def _probe_command(name: str, backend: str, params_file: Path, summary_file: Pat
 
 def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
                    realtime_priority: int | None = None,
-                   node_params: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
-    """One dds session at ``rate_hz`` for ``duration_s``: controller-loop figures, per-node resources."""
+                   node_params: dict[str, dict[str, Any]] | None = None,
+                   record: bool = True, floor: bool = True) -> dict[str, Any]:
+    """One dds session at ``rate_hz`` for ``duration_s``: controller-loop figures, per-node resources.
+
+    ``record``: with the session's bag recorder (its CPU is ``cpu_fraction["recorder"]``; every topic's
+    published and recorded counts, ``messages_lost``). ``floor``: then the DDS floor of the same session
+    (:mod:`wingtunnel.bench.dds_floor`), ``cpu_floor_fraction`` with the same keys.
+    """
     from wingtunnel.nodes import session_run
 
-    cfg = fx.session_config("dds", duration_s, rate_hz)
+    bag_dir = Path(tempfile.mkdtemp(prefix="bag-", dir=fx.workdir)) / "bag" if record else None
+    cfg = fx.session_config("dds", duration_s, rate_hz, bag_dir=bag_dir)
     if realtime_priority is not None:  # 0: ordinary scheduling, no mlockall (comparison run)
         cfg["dds"]["realtime_priority"] = int(realtime_priority)
     probe_dir = Path(tempfile.mkdtemp(prefix="probe-", dir=fx.workdir))
@@ -123,6 +131,7 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
         "plant_sim_lag_steps": summary["plant"].get("sim_lag_steps"),
         "command_latency_at_plant_p99_us": float(plant.get("latency_us", {}).get("p99", 0.0)),
         "cpu_fraction": {k: float(v.get("cpu_fraction", 0.0)) for k, v in probes.items()},
+        "topics": summary.get("topics"),
         "peak_rss_mb": {k: float(v.get("peak_rss_mb", 0.0)) for k, v in probes.items()},
         "sched_policy": {k: str(v.get("sched_policy")) for k, v in probes.items()},
         "stopper_deployed": bool(summary["stopper_deployed"]),
@@ -134,6 +143,34 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
     }
     out["realtime_priority"] = int(cfg["dds"]["realtime_priority"])
     out["node_params"] = node_params or {}
+    if record:
+        rec = summary.get("recorder") or {}
+        out["cpu_fraction"]["recorder"] = float(rec.get("cpu_fraction") or 0.0)
+        rows = summary.get("topics") or []
+        out["messages_published"] = sum(int(r["published"] or 0) for r in rows if r["published"] is not None)
+        out["messages_recorded"] = sum(int(r["recorded"]) for r in rows)
+        # lost: published but not recorded, topic by topic (a topic without a published count is not judged)
+        out["messages_lost"] = sum(max(0, int(r["published"]) - int(r["recorded"])) for r in rows
+                                   if r["published"] is not None)
+        if bag_dir is not None:
+            shutil.rmtree(bag_dir.parent, ignore_errors=True)
+    out["cpu_total_fraction"] = sum(out["cpu_fraction"].values())
+    if floor:
+        from wingtunnel.bench.dds_floor import floor_fractions, run_floor
+        from wingtunnel.config.session import node_parameters
+
+        ss = fx.model.state_space(57.0)
+        sensors = fx.sensors
+        # the lasers the session's stopper subscribes to (its monitored sensors)
+        tips = list(node_parameters(cfg, sensors)["stopper"]["monitored_sensors"]) or sensors
+        fl = run_floor(ss.state_names, sensors, tips, rate_hz, min(duration_s, 10.0), recorder=record,
+                       realtime_priority=out["realtime_priority"],
+                       workdir=Path(tempfile.mkdtemp(prefix="floor-", dir=fx.workdir)))
+        out["cpu_floor_fraction"] = floor_fractions(fl)
+        out["floor"] = fl
+        out["cpu_over_floor"] = {k: out["cpu_fraction"][k] / v for k, v in out["cpu_floor_fraction"].items()
+                                 if v > 0 and k in out["cpu_fraction"]}
+        out["cpu_over_floor_max"] = max(out["cpu_over_floor"].values(), default=0.0)
     log(f"dds {rate_hz:g} Hz, {duration_s:g} s (SCHED_FIFO {out['realtime_priority']}): "
         f"jitter p99 {out['jitter_p99_us']:.0f} us, misses "
         f"{misses}/{periods}, latency p99 {out['latency_p99_us']:.0f} us (wall {wall:.1f} s, load "

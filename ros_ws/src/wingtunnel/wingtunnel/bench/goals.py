@@ -20,15 +20,33 @@ class Goal:
 
 
 _K1 = ("dds_loop", "1000")
+_K5 = ("dds_loop", "500")
+_K60 = ("dds_loop", "500_60s")
+
+
+def _session_goals(label: str, key: tuple[str, ...], misses: float) -> tuple[Goal, ...]:
+    """Issue 13's goals of one recorded dds session (the default session at a controller rate)."""
+    return (
+        Goal(f"{label} deadline misses", (*key, "deadline_miss_fraction"), misses, True, "fraction"),
+        Goal(f"{label} sample-to-command latency p99", (*key, "latency_p99_us"), 1000.0, True, "us"),
+        Goal(f"{label} all processes CPU, recorder on", (*key, "cpu_total_fraction"), 1.0 + 1e-9, True,
+             "cores"),
+        Goal(f"{label} worst node CPU / its DDS floor", (*key, "cpu_over_floor_max"), 3.0 + 1e-9, True,
+             "ratio"),
+        Goal(f"{label} messages lost (published - recorded)", (*key, "messages_lost"), 0.5, True,
+             "messages"),
+    )
+
 
 GOALS: tuple[Goal, ...] = (
-    Goal("dds 1 kHz deadline misses", (*_K1, "deadline_miss_fraction"), 0.001, True, "fraction"),
-    Goal("dds 1 kHz period jitter p99", ("dds_loop", "1000", "jitter_p99_us"), 200.0, True, "us"),
-    Goal("dds 1 kHz sample-to-command latency p99", (*_K1, "latency_p99_us"), 1000.0, True, "us"),
-    Goal("dds 500 Hz sample-to-command latency p99", ("dds_loop", "500", "latency_p99_us"), 1000.0, True,
-         "us"),
-    Goal("lockstep without recording", ("lockstep_speed_x", "no_recording"), 100.0, False, "x real time"),
-    Goal("lockstep with recording", ("lockstep_speed_x", "recording"), 20.0, False, "x real time"),
+    *_session_goals("dds 500 Hz", _K5, 0.001),
+    *_session_goals("dds 500 Hz 60 s", _K60, 0.001),
+    *_session_goals("dds 1 kHz", _K1, 0.005),
+    Goal("dds 1 kHz period jitter p99", (*_K1, "jitter_p99_us"), 200.0, True, "us"),
+    Goal("lockstep without recording / numpy floor at session rates",
+         ("lockstep_ratio_to_floor", "no_recording"), 0.5, False, "ratio"),
+    Goal("lockstep with recording / numpy floor at session rates",
+         ("lockstep_ratio_to_floor", "recording"), 0.3, False, "ratio"),
     Goal("controller step p99", ("controller_step_us", "p99"), 50.0, True, "us"),
     Goal("controller step / numpy floor (p50)", ("controller_step_ratio_p50",), 3.0, True, "ratio"),
 )
@@ -94,7 +112,7 @@ def format_report(r: dict[str, Any]) -> str:
         f"{r['controller_step_ratio_p99']:7.2f}",
         "",
         "dds loop (3 processes)   jitter p50/p99/max [us]   misses        latency p50/p99/max [us]   "
-        "CPU ctl/plant/stop",
+        "CPU ctl/plant/stop/rec (DDS floor)",
     ]
     loops = [(f"{k:>4} Hz", d) for k, d in r["dds_loop"].items()]
     loops += [(f"{k:>4}/OTHER", d) for k, d in r.get("dds_loop_sched_other", {}).items()]
@@ -105,8 +123,14 @@ def format_report(r: dict[str, Any]) -> str:
             f"{d['jitter_max_us']:7.0f}   {d['deadline_miss_fraction'] * 100:6.2f} %   "
             f"{d['latency_p50_us']:6.0f} {d['latency_p99_us']:7.0f} {d['latency_max_us']:7.0f}   "
             f"{cpu.get('controller', 0) * 100:3.0f}/{cpu.get('plant_sim', 0) * 100:3.0f}/"
-            f"{cpu.get('stopper', 0) * 100:3.0f} %"
+            f"{cpu.get('stopper', 0) * 100:3.0f}/{cpu.get('recorder', 0) * 100:3.0f} % ("
+            + "/".join(f"{d.get('cpu_floor_fraction', {}).get(k, 0) * 100:.0f}"
+                       for k in ("controller", "plant_sim", "stopper", "recorder")) + " %)"
         )
+        if "messages_lost" in d:
+            lines.append(f"           recorded {d['messages_recorded']} of {d['messages_published']} "
+                         f"messages published ({d['messages_lost']} lost), all processes "
+                         f"{d.get('cpu_total_fraction', 0):.2f} cores")
         lines.append(
             f"           transport p50/p99 {d.get('transport_p50_us', 0):.0f}/"
             f"{d.get('transport_p99_us', 0):.0f} us, "

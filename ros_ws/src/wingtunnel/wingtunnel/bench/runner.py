@@ -33,7 +33,7 @@ class BenchPlan:
         if quick:
             return cls(quick=True, step_samples=3000, dds_duration_s=2.0, lockstep_duration_s=3.0,
                        design_repeats=1)
-        return cls(quick=False, step_samples=20000, dds_duration_s=20.0, lockstep_duration_s=10.0,
+        return cls(quick=False, step_samples=20000, dds_duration_s=15.0, lockstep_duration_s=10.0,
                    design_repeats=7)
 
 
@@ -70,15 +70,25 @@ def run_bench(quick: bool = False, *, dds: bool = True) -> dict[str, Any]:
                 loops[f"{rate:g}"] = d
                 for k, v in d["peak_rss_mb"].items():
                     rss[k] = max(rss.get(k, 0.0), v)
+            if not quick:  # the default session for a minute: no message lost over a longer record
+                log("dds session at 500 Hz for 60 s ...")
+                d = bench_dds_loop(fx, 500.0, 60.0)
+                loops["500_60s"] = d
             if not quick:  # what SCHED_FIFO + mlockall buy: the 1 kHz loop as ordinary processes
                 log(f"dds session at 1000 Hz for {plan.dds_duration_s:g} s, ordinary scheduling ...")
-                d = bench_dds_loop(fx, 1000.0, plan.dds_duration_s, realtime_priority=0)
+                d = bench_dds_loop(fx, 1000.0, plan.dds_duration_s, realtime_priority=0, record=False,
+                                   floor=False)
                 result["dds_loop_sched_other"] = {"1000": d}
                 result["peak_rss_mb_sched_other"] = dict(d["peak_rss_mb"])
         result["dds_loop"] = loops
         result["peak_rss_mb"] = rss
     finally:
         shutil.rmtree(fx.workdir, ignore_errors=True)
+    ls = result.get("lockstep_speed_x", {})
+    floor = ls.get("numpy_floor_session_rates")
+    if floor:
+        result["lockstep_ratio_to_floor"] = {k: ls[k] / floor for k in ("no_recording", "recording")
+                                             if k in ls}
     result["load_avg_after"] = load_avg()
     result["machine_cpu_share"] = share.shares()
     result["wall_s"] = time.monotonic() - t0
