@@ -9,12 +9,11 @@ The callbacks only note what arrived; the supervisor is stepped **once per plant
 monitored sensor's reading of one sample instant is in (or a sensor's next reading arrives before the set is
 complete: a lost sample), with everything that arrived since the previous step — as
 :func:`wingtunnel.safety.harness.run_case` (and so ``safety-batch``) steps it. A timer every
-``tick_period_s`` steps it when no sample set did in the last period, so its watchdogs expire on time even
-when the lasers stop — from the first laser sample on, so that processes starting in any order do not look
-like a sensor dropout — until the plant reports ``finished`` in its ``/diagnostics`` (the end of the simulated
-run): from
-then on the supervisor is no longer stepped, so that the plant process exiting is not taken for a sensor
-dropout (a deploy after the run would be reported as the session's). The configuration is
+``tick_period_s``, kicked by every step, steps it when no step came for a period, so its watchdogs expire on
+time even when the lasers stop — from the first laser sample on, so that processes starting in any order do
+not look like a sensor dropout — until the plant reports ``finished`` in its ``/diagnostics`` (the end of
+the simulated run): from then on the supervisor is no longer stepped, so that the plant process exiting is
+not taken for a sensor dropout (a deploy after the run would be reported as the session's). The configuration is
 :func:`wingtunnel.safety.harness.model_safety_config` of the node's model (stowed flutter speed and
 frequency -> airspeed trigger and growth band; tip sensors for growth), the node's displacement limit and
 speed-down target, then the ``safety`` parameter mapping on top (safety schema keys).
@@ -102,12 +101,14 @@ class SupervisorStopperNode:
         self.deploy_stamp_ns: int | None = None
         self.deploy_t_ns: int | None = None
         self.ports.start(self._on_trigger, self._on_reset)
-        self.loop = LoopTimer(round(params["tick_period_s"] * 1e9))
-        self._state_every = max(1, round(params["state_period_s"] / params["tick_period_s"]))
-        self._diag_every = max(1, round(params["diagnostics_period_s"] / params["tick_period_s"]))
-        self._tick = 0
+        # the watchdog timer is kicked (reset) by every step: it fires only when no step came for a tick
         self._tick_ns = round(params["tick_period_s"] * 1e9)
-        self.timer = node.create_timer(params["tick_period_s"], self._on_timer)
+        self.timer = node.create_timer(params["tick_period_s"], self._on_watchdog)
+        # /safety/state and /diagnostics on their own period; the loop figures are this loop's
+        self.loop = LoopTimer(round(params["state_period_s"] * 1e9))
+        self._diag_every = max(1, round(params["diagnostics_period_s"] / params["state_period_s"]))
+        self._tick = 0
+        self.state_timer = node.create_timer(params["state_period_s"], self._on_state_timer)
 
     # -- inputs -------------------------------------------------------------------------------------------
     def _now_s(self) -> float:
@@ -199,6 +200,7 @@ class SupervisorStopperNode:
         self._stopper_position = None
         self._last_step_ns = round(t_s * 1e9)
         self.steps += 1
+        self.timer.reset()  # kick the watchdog timer
         self._handle(out)
 
     def _on_trigger(self, request: Any, response: Any) -> Any:
@@ -246,16 +248,19 @@ class SupervisorStopperNode:
         message = self.sup.state + (f": {self.sup.cause}" if self.sup.cause else "")
         self.ports.state(now, dict(self.sup.status_values()), level, message)
 
-    def _on_timer(self) -> None:
+    def _on_watchdog(self) -> None:
+        """No step for a tick (the lasers stopped, or have not started): step so the watchdogs expire on
+        time. The session starts with the first laser sample (nodes start in any order) and ends with the
+        plant's run."""
         now = self.node.now_ns()
-        self.loop.begin(now)
-        # the session starts with the first laser sample (nodes start in any order) and ends with the plant's
-        # run; the watchdog step only when no sample set stepped the supervisor within the last tick
         if self.readings and not self.run_over and now - self._last_step_ns >= self._tick_ns:
             self._step_inputs()
+
+    def _on_state_timer(self) -> None:
+        now = self.node.now_ns()
+        self.loop.begin(now)
         self._tick += 1
-        if self._tick % self._state_every == 0:
-            self._publish_state(now)
+        self._publish_state(now)
         if self._tick % self._diag_every == 0:
             self.publish_diagnostics(now)
         self.loop.end(self.node.now_ns())
@@ -282,6 +287,7 @@ class SupervisorStopperNode:
 
     def close(self) -> dict[str, Any]:
         self.timer.cancel()
+        self.state_timer.cancel()
         out = self.summary()
         out["events"] = self.sup.event_dicts()
         return self.ports.close_summary(out)

@@ -79,6 +79,14 @@ _DISCOVERY_QOS = QoS(depth=1, reliability="reliable", durability="transient_loca
 _BATCH = 64
 
 
+def _apply_resets(heap: list[tuple[int, int, Any]]) -> None:
+    """The timer on top of ``heap`` was reset: its next deadline is the reset instant + its period."""
+    _, order, timer = heap[0]
+    due = timer._restart_at + timer.period_ns
+    timer._restart_at = -1
+    heapq.heapreplace(heap, (due, order, timer))
+
+
 def dds_qos(qos: QoS, user_data: bytes, *, writer: bool) -> Qos:
     """The Cyclone QoS of a ROS endpoint (rmw_node.cpp ``create_readwrite_qos``)."""
     policies: list[Any] = []
@@ -329,7 +337,9 @@ class DdsNode:
 
     def create_timer(self, period_s: float, callback: Callable[[], None], *,
                      first_due_ns: int | None = None) -> DdsTimer:
-        timer = DdsTimer(timer_period_ns(period_s), callback)
+        be = self._backend
+        timer = DdsTimer(timer_period_ns(period_s), callback,
+                         clock=(lambda: be._sim_now) if be.use_sim_time else time.monotonic_ns)
         self._timers.append(timer)
         self._backend._add_timer(timer, first_due_ns)
         return timer
@@ -547,6 +557,9 @@ class DdsBackend:
             if timer._cancelled:
                 heapq.heappop(heap)
                 continue
+            if timer._restart_at >= 0:
+                _apply_resets(heap)
+                continue
             heapq.heapreplace(heap, (due + timer.period_ns, order, timer))
             timer.stats.record(due, now)
             timer.callback()
@@ -587,12 +600,16 @@ class DdsBackend:
                 n += drain()
         return n
 
+    def _graph_check(self, now: int) -> None:
+        self._next_graph_check_ns = now + 50_000_000
+        self._check_participants()
+
     def _dispatch(self) -> int:
+        """Dispatch what the readers hold now (no wait); the participant-liveness check every 50 ms."""
         n = self._wait(0)
         now = time.monotonic_ns()
         if now >= self._next_graph_check_ns:
-            self._next_graph_check_ns = now + 50_000_000
-            self._check_participants()
+            self._graph_check(now)
         return n
 
     def spin_once(self, timeout_s: float = 0.0) -> None:
@@ -621,14 +638,24 @@ class DdsBackend:
         ws = self._waitset
         if not once:
             stop.clear()
+        graph_check = self._graph_check
+        self._dispatch()
+        restarted = _apply_resets
         while not stop.is_set():
-            self._dispatch()
+            # data is dispatched by the wait below as it arrives (the WaitSet's read conditions stay
+            # triggered while samples are queued, so a sample arriving during a timer callback ends the
+            # next wait at once): no separate poll of the readers per iteration
             now = mono()
+            if now >= self._next_graph_check_ns:
+                graph_check(now)
             # timers on absolute deadlines
             while heap and heap[0][0] <= now:
                 due, order, timer = heap[0]
                 if timer._cancelled:
                     heapq.heappop(heap)
+                    continue
+                if timer._restart_at >= 0:
+                    restarted(heap)
                     continue
                 timer.stats.record(due, now)
                 timer.callback()
@@ -639,17 +666,19 @@ class DdsBackend:
                     timer.stats.missed += skipped
                     nxt += skipped * timer.period_ns
                 heapq.heapreplace(heap, (nxt, order, timer))
-                self._dispatch()
-                now = mono()
+                now = end
             if until_mono_ns is not None and now >= until_mono_ns:
                 break
+            if heap and heap[0][2]._restart_at >= 0:
+                restarted(heap)  # before the wait: a reset timer's old deadline wakes nobody
+                continue
             deadline = heap[0][0] if heap else now + 100_000_000
             if until_mono_ns is not None and until_mono_ns < deadline:
                 deadline = until_mono_ns
             wait = deadline - now - margin
-            if wait > 0:
-                self._wait(wait)
-            elif margin:
+            if wait > 0 or not margin:
+                self._wait(max(0, wait))  # a timer already due: still one pass over the triggered readers
+            else:
                 while mono() < deadline and not ws.wait(0):
                     pass
             if once and mono() >= (until_mono_ns or 0):

@@ -111,8 +111,9 @@ class InprocTimer(PeriodicTimer):
 
     __slots__ = ()
 
-    def __init__(self, period_ns: int, callback: Callable[[], None]) -> None:
-        super().__init__(period_ns, callback, stats_capacity=16)
+    def __init__(self, period_ns: int, callback: Callable[[], None],
+                 clock: Callable[[], int] | None = None) -> None:
+        super().__init__(period_ns, callback, stats_capacity=16, clock=clock)
 
 
 class InprocService:
@@ -209,7 +210,8 @@ class InprocNode:
 
     def create_timer(self, period_s: float, callback: Callable[[], None], *,
                      first_due_ns: int | None = None) -> InprocTimer:
-        timer = InprocTimer(timer_period_ns(period_s), callback)
+        be = self._backend
+        timer = InprocTimer(timer_period_ns(period_s), callback, clock=lambda: be._now)
         self._timers.append(timer)
         self._backend._add_timer(timer, first_due_ns)
         return timer
@@ -372,6 +374,10 @@ class InprocBackend:
                     break
                 if timer._cancelled:
                     heappop(heap)
+                    continue
+                if timer._restart_at >= 0:  # reset: the deadline moves to the reset instant + period
+                    heapreplace(heap, (timer._restart_at + timer.period_ns, order, timer))
+                    timer._restart_at = -1
                     continue
                 heapreplace(heap, (due + timer.period_ns, order, timer))
                 self._now = due

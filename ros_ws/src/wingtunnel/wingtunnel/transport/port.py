@@ -73,6 +73,11 @@ class Timer(Protocol):
 
     def cancel(self) -> None: ...
 
+    def reset(self) -> None:
+        """Restart the period now: the next deadline is now + period (rclpy's ``Timer.reset``; a watchdog
+        timer kicked by each input fires only when the inputs stop)."""
+        ...
+
 
 class Node(Protocol):
     """What a node may do. Names follow rclpy."""

@@ -178,6 +178,11 @@ class RclpyTimer:
     def cancel(self) -> None:
         self.timer.cancel()
 
+    def reset(self) -> None:
+        """rclpy's ``Timer.reset``: the period restarts now."""
+        self.timer.reset()
+        self._due = time.monotonic_ns() + self.period_ns
+
     def is_canceled(self) -> bool:
         return bool(self.timer.is_canceled())
 

@@ -41,17 +41,26 @@ class PeriodicTimer:
     :class:`TimerStats` (``stats_capacity`` lateness samples kept).
     """
 
-    __slots__ = ("_cancelled", "callback", "period_ns", "period_s", "stats")
+    __slots__ = ("_cancelled", "_clock", "_restart_at", "callback", "period_ns", "period_s", "stats")
 
-    def __init__(self, period_ns: int, callback: Callable[[], None], stats_capacity: int = 8192) -> None:
+    def __init__(self, period_ns: int, callback: Callable[[], None], stats_capacity: int = 8192,
+                 clock: Callable[[], int] | None = None) -> None:
         self.period_ns = period_ns
         self.period_s = period_ns / 1e9
         self.callback = callback
         self._cancelled = False
+        self._clock = clock
+        self._restart_at = -1  # >= 0: reset() at that instant of the scheduler's clock, not yet applied
         self.stats = TimerStats(period_ns, capacity=stats_capacity)
 
     def cancel(self) -> None:
         self._cancelled = True
+
+    def reset(self) -> None:
+        """Restart the period now (the scheduler moves the deadline to now + period when it next looks at
+        this timer: a reset costs no wake-up)."""
+        if self._clock is not None:
+            self._restart_at = self._clock()
 
     def is_canceled(self) -> bool:
         return self._cancelled
