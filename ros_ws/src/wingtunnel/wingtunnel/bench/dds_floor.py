@@ -9,8 +9,8 @@ absolute deadlines). Its CPU fraction is what DDS alone costs that process: the 
 compared with in ``wingtunnel bench`` (``cpu_floor_fraction`` beside ``cpu_fraction``).
 
 Which topics each process writes and takes comes from the topic table (:mod:`wingtunnel.msgs.topics`:
-publisher and rate) and :data:`SUBSCRIBES` (what each node subscribes to;
-``tests/bench/test_dds_floor.py`` checks it against the nodes' own subscriptions on inproc).
+publisher and rate, and ``SUBSCRIBES``, what each node subscribes to; ``tests/bench/test_dds_floor.py``
+checks it against the nodes' own subscriptions on inproc).
 
 Run one role: ``python -m wingtunnel.bench.dds_floor ROLE PLAN.json OUT.json`` (the parent writes the plan).
 """
@@ -26,18 +26,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ROLES", "SUBSCRIBES", "floor_plan", "run_floor"]
+__all__ = ["ROLES", "floor_plan", "run_floor"]
 
 ROLES = ("plant_sim", "controller", "stopper", "recorder")
-
-#: Topics each node subscribes to (``lasers``: every laser topic; ``tip_lasers``: the stopper's monitored
-#: ones; ``all``: every topic of the session).
-SUBSCRIBES: dict[str, tuple[str, ...]] = {
-    "plant_sim": ("/wing/command", "/stopper/command", "/tunnel/speed_request"),
-    "controller": ("lasers", "/tunnel/airspeed", "/stopper/state"),
-    "stopper": ("tip_lasers", "/tunnel/airspeed", "/wing/command", "/diagnostics", "/stopper/state"),
-    "recorder": ("all",),
-}
 
 
 def _payloads(state_names: Sequence[str], sensors: Sequence[str]) -> dict[str, bytes]:
@@ -90,16 +81,7 @@ def floor_plan(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: 
                 writes.append({"topic": name, "typename": spec.typename,
                                "period_ns": round(1e9 / rate) if rate > 0 else 0,
                                "payload": payloads[name].hex()})
-        takes: list[str] = []
-        for item in SUBSCRIBES[role]:
-            if item == "all":
-                takes.extend(specs)
-            elif item == "lasers":
-                takes.extend(tp.laser_topic(s) for s in sensors)
-            elif item == "tip_lasers":
-                takes.extend(tp.laser_topic(s) for s in tip_sensors)
-            else:
-                takes.append(item)
+        takes = tp.subscribed_topics(role, list(sensors), list(tip_sensors))
         roles[role] = {"writes": writes,
                        "takes": [{"topic": t, "typename": specs[t].typename} for t in takes]}
     return {"roles": roles}

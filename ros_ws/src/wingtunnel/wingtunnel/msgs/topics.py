@@ -32,12 +32,14 @@ __all__ = [
     "CLOCK_QOS",
     "COMMAND_NAMES",
     "SERVICES",
+    "SUBSCRIBES",
     "TOPICS",
     "ServiceSpec",
     "TopicSpec",
     "all_topics",
     "laser_topic",
     "qos_as_rosbag2",
+    "subscribed_topics",
     "topic_spec",
     "topics_markdown",
 ]
@@ -126,6 +128,34 @@ SERVICES: dict[str, ServiceSpec] = {s.name: s for s in (
     ServiceSpec("/stopper/reset", "std_srvs/srv/Trigger", "stopper",
                 "reset a latched deploy (refused while a trigger condition holds)"),
 )}
+
+
+SUBSCRIBES: dict[str, tuple[str, ...]] = {
+    "plant_sim": ("/wing/command", "/stopper/command", "/tunnel/speed_request"),
+    "controller": ("lasers", "/tunnel/airspeed", "/stopper/state"),
+    "stopper": ("monitored_lasers", "/tunnel/airspeed", "/wing/command", "/diagnostics", "/stopper/state"),
+    "recorder": ("all",),
+}
+"""What each process of a session subscribes to (``lasers``: every laser topic; ``monitored_lasers``: the
+stopper's monitored sensors; ``all``: every topic). The DDS floor of ``wingtunnel bench`` and the plant's
+wait for its subscribers read it; ``tests/bench/test_dds_floor.py`` checks it against the nodes' own
+subscriptions."""
+
+
+def subscribed_topics(node: str, sensors: tuple[str, ...] | list[str],
+                      monitored: tuple[str, ...] | list[str]) -> list[str]:
+    """Concrete topics :data:`SUBSCRIBES` names for ``node`` (``/clock`` aside)."""
+    out: list[str] = []
+    for item in SUBSCRIBES[node]:
+        if item == "all":
+            out.extend(s.name for s in all_topics(tuple(sensors)) if s.name != "/clock")
+        elif item == "lasers":
+            out.extend(laser_topic(s) for s in sensors)
+        elif item == "monitored_lasers":
+            out.extend(laser_topic(s) for s in monitored)
+        else:
+            out.append(item)
+    return out
 
 
 def laser_topic(sensor: str) -> str:

@@ -170,6 +170,13 @@ PARAMETERS: tuple[Field, ...] = (
         "published while holding, the airspeed only from the start)",
     ),
     Field("command_timeout_s", float, 0.05, gt=0, le=60, doc="command gap reported as a controller dropout"),
+    Field(
+        "wait_for_subscribers",
+        dict,
+        {},
+        doc="topic -> number of subscribers: while holding at t = 0, publish nothing until each topic has "
+        "them matched (at most wait_for_command_s), so that a recorder has every sample the plant publishes",
+    ),
 )
 
 
@@ -353,7 +360,29 @@ class PlantSimNode:
         dur = params["duration_s"]
         self._end_ns: int | None = round(dur * 1e9) if dur > 0 else None
         self._cmd_timeout_ns = params["command_timeout_s"] * 1e9
+        by_topic = {tp.laser_topic(n): p for n, p in zip(s.laser_names, self._laser_pubs, strict=True)}
+        by_topic.update({"/wing/actuators": self._pub_act, "/tunnel/gust": self._pub_gust,
+                         "/wing/true_state": self._pub_state, "/tunnel/airspeed": self._pub_air,
+                         "/stopper/state": self._pub_stop, "/diagnostics": self._pub_diag})
+        unknown = sorted(set(params["wait_for_subscribers"]) - set(by_topic) - {"/clock"})
+        if unknown:
+            from wingtunnel.errors import ConfigError
+
+            raise ConfigError(f"{node.name}.wait_for_subscribers: {unknown[0]!r} is not a topic this node "
+                              f"publishes (one of {', '.join(sorted(by_topic))})")
+        self._waiting_subscribers = [(by_topic[t], int(n)) for t, n in params["wait_for_subscribers"].items()
+                                     if t in by_topic and int(n) > 0]
         self.timer = node.create_timer(period_ns * 1e-9, self._on_timer)
+
+    def _subscribers_matched(self, now: int) -> bool:
+        """Every topic of ``wait_for_subscribers`` has its subscribers (or the wait is over)."""
+        if now - self.t_created_ns >= self.p["wait_for_command_s"] * 1e9:
+            self._waiting_subscribers = []
+            return True
+        pending = [(pub, n) for pub, n in self._waiting_subscribers
+                   if hasattr(pub, "get_subscription_count") and pub.get_subscription_count() < n]
+        self._waiting_subscribers = pending
+        return not pending
 
     # -- subscriptions ----------------------------------------------------------------------------------
     def _on_command(self, msg: Any) -> None:
@@ -412,7 +441,9 @@ class PlantSimNode:
                 node.log("info", "simulation started" + ("" if self._last_cmd_ns else " (no command yet)"))
         t0 = self.t_start_ns
         n_pub = 0
-        if t0 is None:
+        if t0 is None and self._waiting_subscribers and not self._subscribers_matched(now):
+            pass  # holding, publishing nothing until every subscriber has matched (wait_for_subscribers)
+        elif t0 is None:
             # holding at t = 0: the frozen readings, stamped now (the controller's first command needs them)
             n_pub += self._publish_sample(now, running=False)
         elif not self.finished:

@@ -306,6 +306,29 @@ def _run_inproc(
     return out
 
 
+def expected_subscribers(params: dict[str, dict[str, Any]], sensors: list[str], *, stopper: bool,
+                         recorder: bool, bridge: bool) -> dict[str, int]:
+    """Topic -> number of processes of this session that subscribe to it (the plant holds its first sample
+    until all have matched: the bag then has every sample the plant publishes). From the topic table's
+    ``SUBSCRIBES``; the first version of the stopper logic subscribes to its monitored lasers only."""
+    from wingtunnel.msgs import topics as tp
+
+    monitored = list(params["stopper"].get("monitored_sensors") or []) or sensors
+    lists = [tp.subscribed_topics("controller", sensors, monitored)]
+    if stopper:
+        if params["stopper"].get("logic", "supervisor") == "supervisor":
+            lists.append(tp.subscribed_topics("stopper", sensors, monitored))
+        else:
+            lists.append([tp.laser_topic(s) for s in monitored])
+    lists += [tp.subscribed_topics("recorder", sensors, monitored)] * (int(recorder) + int(bridge))
+    counts: dict[str, int] = {}
+    for topics in lists:
+        for t in topics:
+            if tp.topic_spec(t).publisher in ("plant_sim", "*"):  # what the plant publishes
+                counts[t] = counts.get(t, 0) + 1
+    return counts
+
+
 def session_env(domain_id: int) -> dict[str, str]:
     """Node process environment: private domain, loopback Cyclone (backend default), 1 BLAS thread."""
     env = dict(os.environ)
@@ -363,6 +386,8 @@ def _run_processes(
     params["plant_sim"]["prewarm_speed_down"] = True  # no model builds inside the real-time loop
     if not params["controller"].get("phase_offset_s"):
         params["controller"]["phase_offset_s"] = cfg["dds"]["controller_phase_offset_s"]
+    params["plant_sim"]["wait_for_subscribers"] = expected_subscribers(
+        params, sensors, stopper=cfg["stopper"]["enabled"], recorder=bag is not None, bridge=live is not None)
     interrupted = False
     with tempfile.TemporaryDirectory(prefix="wingtunnel-session-") as tmp:
         tmpd = Path(tmp)

@@ -13,10 +13,10 @@ complete: a lost sample), with everything that arrived since the previous step �
 time even when the lasers stop — from the first laser sample on, so that processes starting in any order do
 not look like a sensor dropout — until the plant reports ``finished`` in its ``/diagnostics`` (the end of
 the simulated run): from then on the supervisor is no longer stepped, so that the plant process exiting is
-not taken for a sensor dropout (a deploy after the run would be reported as the session's). The configuration is
-:func:`wingtunnel.safety.harness.model_safety_config` of the node's model (stowed flutter speed and
-frequency -> airspeed trigger and growth band; tip sensors for growth), the node's displacement limit and
-speed-down target, then the ``safety`` parameter mapping on top (safety schema keys).
+not taken for a sensor dropout (a deploy after the run would be reported as the session's). The
+configuration is :func:`wingtunnel.safety.harness.model_safety_config` of the node's model (stowed flutter
+speed and frequency -> airspeed trigger and growth band; tip sensors for growth), the node's displacement
+limit and speed-down target, then the ``safety`` parameter mapping on top (safety schema keys).
 """
 
 from __future__ import annotations
