@@ -62,6 +62,7 @@ def test_quick_json_contract(quick_result: dict) -> None:
         assert 0.0 <= loop["deadline_miss_fraction"] <= 1.0
         assert loop["periods"] > 0  # the controller loop really ran
         # issue 13: each process's CPU beside its DDS floor (same keys), the recorder included
+        assert not loop["floor_failures"], loop["floor_failures"]
         assert set(loop["cpu_fraction"]) == set(loop["cpu_floor_fraction"]) == {*NODES, "recorder"}
         for k, v in loop["cpu_floor_fraction"].items():
             assert _number(v) and 0.0 < v < 2.0, (rate, k, v)

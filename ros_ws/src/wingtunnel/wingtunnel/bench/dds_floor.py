@@ -219,7 +219,13 @@ def run_floor(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: S
             p.kill()
             p.wait()
         f = workdir / f"floor-{role}.json"
-        results[role] = json.loads(f.read_text(encoding="utf-8")) if f.is_file() else {"error": p.returncode}
+        if f.is_file():
+            results[role] = json.loads(f.read_text(encoding="utf-8"))
+        else:  # the reason, for the bench's JSON (the work directory is removed afterwards)
+            log_file = workdir / f"floor-{role}.log"
+            text = log_file.read_text(errors="replace") if log_file.is_file() else ""
+            tail = text.strip().splitlines()[-3:]
+            results[role] = {"error": p.returncode, "log": " | ".join(tail)}
     return results
 
 

@@ -163,9 +163,16 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
         sensors = fx.sensors
         # the lasers the session's stopper subscribes to (its monitored sensors)
         tips = list(node_parameters(cfg, sensors)["stopper"]["monitored_sensors"]) or sensors
-        fl = run_floor(ss.state_names, sensors, tips, rate_hz, min(duration_s, 10.0), recorder=record,
-                       realtime_priority=out["realtime_priority"],
-                       workdir=Path(tempfile.mkdtemp(prefix="floor-", dir=fx.workdir)))
+        fl: dict[str, Any] = {}
+        for attempt in range(2):  # a floor process that failed (its log is in the result) is run once more
+            fl = run_floor(ss.state_names, sensors, tips, rate_hz, min(duration_s, 10.0), recorder=record,
+                           realtime_priority=out["realtime_priority"],
+                           workdir=Path(tempfile.mkdtemp(prefix="floor-", dir=fx.workdir)))
+            failed = {k: v for k, v in fl.items() if "cpu_fraction" not in v}
+            if not failed:
+                break
+            log(f"dds floor at {rate_hz:g} Hz, attempt {attempt + 1}: failed {failed}")
+        out["floor_failures"] = {k: v for k, v in fl.items() if "cpu_fraction" not in v}
         out["cpu_floor_fraction"] = floor_fractions(fl)
         out["floor"] = fl
         out["cpu_over_floor"] = {k: out["cpu_fraction"][k] / v for k, v in out["cpu_floor_fraction"].items()
