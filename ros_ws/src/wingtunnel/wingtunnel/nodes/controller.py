@@ -67,7 +67,7 @@ PARAMETERS: tuple[Field, ...] = (
         "wall clock each tick then finds the sample of its period; 0 = lock on the first arrival, as on "
         "simulated time)",
     ),
-    Field("phase_samples", int, 400, ge=10, le=100_000, doc="laser arrivals the phase is measured over"),
+    Field("phase_samples", int, 2000, ge=10, le=100_000, doc="laser arrivals the phase is measured over"),
     Field("sample_timeout_s", float, 0.05, gt=0, le=60, doc="no laser sample this long: a sensor dropout"),
 )
 
@@ -253,6 +253,8 @@ class ControllerNode:
         if (not self._started and have_all) or self._restart_stats:
             # loop statistics from the first complete sample set on (start-up of the other nodes excluded),
             # and again from the re-phased loop's first tick
+            if self._restart_stats:  # latency too: the figures are the re-phased loop's (docs/runtime.md)
+                self.latency = Ring()
             self._started = True
             self._restart_stats = False
             self.loop = LoopTimer(self.loop.period_ns)
