@@ -129,7 +129,7 @@ class ControllerNode:
         self._diag_every = max(1, round(params["diagnostics_period_s"] * params["rate_hz"]))
         self._period_s = period_ns * 1e-9
         self.timer: Any = None
-        # phase measurement (wall clock): the first phase_samples arrivals, then one re-phase
+        # phase measurement (wall clock): arrivals phase_samples .. 2 phase_samples, then one re-phase
         rephase = params["phase_lock"] and params["phase_offset_s"] > 0
         self._arrivals = np.zeros(params["phase_samples"], dtype=np.int64)
         self._phase_skip = params["phase_samples"]
@@ -138,8 +138,6 @@ class ControllerNode:
         self._phase_n = 0
         self._restart_stats = False
         self.phase_late_us = 0.0
-        laser_rate = tp.topic_spec(tp.laser_topic(self.sensor_names[0])).rate_hz if self.sensor_names else 0
-        self._laser_period_ns = round(1e9 / laser_rate) if laser_rate > 0 else period_ns
         if not params["phase_lock"]:
             self.timer = node.create_timer(self._period_s, self._on_timer)
 

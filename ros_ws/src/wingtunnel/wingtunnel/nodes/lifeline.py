@@ -21,7 +21,7 @@ import threading
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["PARENT_ENV", "die_with_parent", "signals_as_interrupt"]
+__all__ = ["PARENT_ENV", "die_with_parent", "signals_as_interrupt", "signals_handled"]
 
 PARENT_ENV = "WINGTUNNEL_PARENT_PID"
 """Environment variable with the pid of the session process (set by ``session_run.session_env``)."""
@@ -52,23 +52,29 @@ def die_with_parent(sig: int = signal.SIGTERM) -> bool:
 
 
 @contextlib.contextmanager
-def signals_as_interrupt(signals: tuple[int, ...] = (signal.SIGTERM, signal.SIGHUP)) -> Iterator[None]:
-    """Within the block, ``signals`` raise ``KeyboardInterrupt`` in the main thread (as SIGINT does)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    previous = {}
-    for s in signals:
-        try:
-            previous[s] = signal.signal(s, interrupt)
-        except (ValueError, OSError):  # pragma: no cover
-            pass
+def signals_handled(signals: tuple[int, ...], handler: Any) -> Iterator[None]:
+    """Within the block, ``signals`` go to ``handler`` (a function, or ``signal.SIG_IGN``); the previous
+    handlers are restored after it. Only the main thread can set handlers: elsewhere nothing changes."""
+    previous: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for s in signals:
+            try:
+                previous[s] = signal.signal(s, handler)
+            except (ValueError, OSError):  # pragma: no cover
+                pass
     try:
         yield
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def signals_as_interrupt(
+    signals: tuple[int, ...] = (signal.SIGTERM, signal.SIGHUP),
+) -> contextlib.AbstractContextManager[None]:
+    """Within the block, ``signals`` raise ``KeyboardInterrupt`` in the main thread (as SIGINT does)."""
+    return signals_handled(signals, _interrupt)

@@ -14,22 +14,20 @@ The summary (:func:`summarize`) is what ``wingtunnel session --json`` prints.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from wingtunnel.config.session import node_parameters
 from wingtunnel.errors import ConfigError
-from wingtunnel.nodes.lifeline import PARENT_ENV, signals_as_interrupt
+from wingtunnel.nodes.lifeline import PARENT_ENV, signals_as_interrupt, signals_handled
 from wingtunnel.nodes.models import laser_names
 from wingtunnel.nodes.realtime import make_realtime
 
@@ -470,7 +468,7 @@ def _run_processes(
         finally:
             # the nodes first (each publishes its last diagnostics as it stops), then the recorder and the
             # bridge, so that everything published is also recorded; a second Ctrl-C does not cut this short
-            with _interrupts_ignored():
+            with signals_handled((signal.SIGINT, signal.SIGTERM, signal.SIGHUP), signal.SIG_IGN):
                 _stop_processes(list(procs.values()))
                 time.sleep(0.2 if rec is not None else 0.0)
                 _stop_processes([x for x in (rec, bridge) if x is not None])
@@ -528,20 +526,6 @@ def _wait_for_plant(plant: subprocess.Popen[bytes], procs: dict[str, subprocess.
             progress(min(el, cfg["duration_s"]), cfg["duration_s"])
         time.sleep(0.1)
     return False
-
-
-@contextlib.contextmanager
-def _interrupts_ignored() -> Iterator[None]:
-    """SIGINT, SIGTERM and SIGHUP ignored in the block (main thread only)."""
-    previous: dict[int, Any] = {}
-    if threading.current_thread() is threading.main_thread():
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-            previous[sig] = signal.signal(sig, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        for sig_num, handler in previous.items():
-            signal.signal(sig_num, handler)
 
 
 def _stop_processes(procs: list[subprocess.Popen[bytes]], timeout_s: float = 15.0) -> None:

@@ -125,7 +125,7 @@ class SupervisorStopperNode:
                 return
             self.readings += 1
             if present[i]:  # this sensor's next sample before the set was complete: step with what is in
-                self._step_inputs()
+                self._step(self._now_s())
             r = float(msg.range)
             # displacement (safety.supervisor.displacement_from_range): +/-inf and nan pass through
             m[i] = r - 0.5 * (float(msg.min_range) + float(msg.max_range)) if isfinite(r) else r
@@ -137,15 +137,9 @@ class SupervisorStopperNode:
             present[i] = True
             self._n_present += 1
             if self._n_present == n:
-                self._step_inputs()
+                self._step(self._now_s())
 
         return cb
-
-    def _step_inputs(self) -> None:
-        """One supervisor step now with everything that arrived since the previous one (until the run is
-        over)."""
-        if not self.run_over:
-            self._step_inputs_now(self._now_s())
 
     def _on_airspeed(self, msg: Any) -> None:
         v = float(msg.twist.linear.x)
@@ -254,7 +248,7 @@ class SupervisorStopperNode:
         plant's run."""
         now = self.node.now_ns()
         if self.readings and not self.run_over and now - self._last_step_ns >= self._tick_ns:
-            self._step_inputs()
+            self._step(self._now_s())
 
     def _on_state_timer(self) -> None:
         now = self.node.now_ns()

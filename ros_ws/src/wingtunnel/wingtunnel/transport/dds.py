@@ -68,7 +68,7 @@ from wingtunnel.transport.cyclone_config import CycloneConfig, default_domain_id
 from wingtunnel.transport.names import dds_service_topics, dds_topic, resolve_name, validate_node_name
 from wingtunnel.transport.params import resolve_parameters
 from wingtunnel.transport.port import RELIABLE_QOS, QoS
-from wingtunnel.transport.timing import PeriodicTimer, first_deadline, timer_period_ns
+from wingtunnel.transport.timing import PeriodicTimer, apply_reset, first_deadline, timer_period_ns
 
 __all__ = ["DdsBackend", "DdsNode", "dds_qos"]
 
@@ -77,14 +77,6 @@ _INFINITE_NS = 0x7FFFFFFFFFFFFFFF
 _SERVICES_QOS = QoS(depth=10, reliability="reliable", durability="volatile")
 _DISCOVERY_QOS = QoS(depth=1, reliability="reliable", durability="transient_local")
 _BATCH = 64
-
-
-def _apply_resets(heap: list[tuple[int, int, Any]]) -> None:
-    """The timer on top of ``heap`` was reset: its next deadline is the reset instant + its period."""
-    _, order, timer = heap[0]
-    due = timer._restart_at + timer.period_ns
-    timer._restart_at = -1
-    heapq.heapreplace(heap, (due, order, timer))
 
 
 def dds_qos(qos: QoS, user_data: bytes, *, writer: bool) -> Qos:
@@ -469,30 +461,9 @@ class DdsBackend:
         if len(self._drains) > len(self._xs):
             self._xs = (ctypes.c_void_p * (2 * len(self._drains)))()
 
-    def _add_subscription(self, sub: DdsSubscription) -> None:
-        self._subs.append(sub)
-        ref, decode, callback = sub._ref, sub.decode, sub.callback
-
-        def drain() -> int:
-            n = 0
-            while True:
-                samples = ddspy_take(ref, _ANY, _BATCH)
-                for data, info in samples:
-                    if info.valid_data:
-                        sub.count += 1
-                        sub.last_source_timestamp_ns = info.source_timestamp
-                        callback(decode(data))
-                        n += 1
-                if len(samples) < _BATCH:
-                    return n
-
-        self._attach(sub.condition, drain)
-
-    def _add_raw_reader(self, reader: DataReader, handler: Callable[[bytes, Any], None]) -> None:
-        cond = ReadCondition(reader, _ANY)
-        self._raw_readers.append((reader, handler))
-        reader._wingtunnel_condition = cond  # type: ignore[attr-defined]  # keep alive
-        ref = reader._ref
+    @staticmethod
+    def _drainer(ref: Any, handler: Callable[[bytes, Any], None]) -> Callable[[], int]:
+        """``drain()``: take every valid sample of reader ``ref`` and hand it to ``handler(data, info)``."""
 
         def drain() -> int:
             n = 0
@@ -505,7 +476,24 @@ class DdsBackend:
                 if len(samples) < _BATCH:
                     return n
 
-        self._attach(cond, drain)
+        return drain
+
+    def _add_subscription(self, sub: DdsSubscription) -> None:
+        self._subs.append(sub)
+        decode, callback = sub.decode, sub.callback
+
+        def deliver(data: bytes, info: Any) -> None:
+            sub.count += 1
+            sub.last_source_timestamp_ns = info.source_timestamp
+            callback(decode(data))
+
+        self._attach(sub.condition, self._drainer(sub._ref, deliver))
+
+    def _add_raw_reader(self, reader: DataReader, handler: Callable[[bytes, Any], None]) -> None:
+        cond = ReadCondition(reader, _ANY)
+        self._raw_readers.append((reader, handler))
+        reader._wingtunnel_condition = cond  # type: ignore[attr-defined]  # keep alive
+        self._attach(cond, self._drainer(reader._ref, handler))
 
     def _clear_guard(self) -> int:
         self._guard.set(False)
@@ -558,7 +546,7 @@ class DdsBackend:
                 heapq.heappop(heap)
                 continue
             if timer._restart_at >= 0:
-                _apply_resets(heap)
+                apply_reset(heap)
                 continue
             heapq.heapreplace(heap, (due + timer.period_ns, order, timer))
             timer.stats.record(due, now)
@@ -640,7 +628,7 @@ class DdsBackend:
             stop.clear()
         graph_check = self._graph_check
         self._dispatch()
-        restarted = _apply_resets
+        restarted = apply_reset
         while not stop.is_set():
             # data is dispatched by the wait below as it arrives (the WaitSet's read conditions stay
             # triggered while samples are queued, so a sample arriving during a timer callback ends the

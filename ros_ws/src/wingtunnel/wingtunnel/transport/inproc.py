@@ -38,7 +38,7 @@ from wingtunnel.msgs.typestore import msg_class
 from wingtunnel.transport.names import resolve_name, validate_node_name
 from wingtunnel.transport.params import resolve_parameters
 from wingtunnel.transport.port import RELIABLE_QOS, QoS
-from wingtunnel.transport.timing import PeriodicTimer, first_deadline, timer_period_ns
+from wingtunnel.transport.timing import PeriodicTimer, apply_reset, first_deadline, timer_period_ns
 
 __all__ = ["InprocBackend", "InprocNode"]
 
@@ -376,8 +376,7 @@ class InprocBackend:
                     heappop(heap)
                     continue
                 if timer._restart_at >= 0:  # reset: the deadline moves to the reset instant + period
-                    heapreplace(heap, (timer._restart_at + timer.period_ns, order, timer))
-                    timer._restart_at = -1
+                    apply_reset(heap)
                     continue
                 heapreplace(heap, (due + timer.period_ns, order, timer))
                 self._now = due

@@ -9,11 +9,13 @@ is in the future again, as ros2_control counts overruns). Lateness samples live 
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
-__all__ = ["PeriodicTimer", "TimerStats", "first_deadline", "timer_period_ns"]
+__all__ = ["PeriodicTimer", "TimerStats", "apply_reset", "first_deadline", "timer_period_ns"]
 
 
 def first_deadline(now_ns: int, period_ns: int, first_due_ns: int | None) -> int:
@@ -32,6 +34,15 @@ def timer_period_ns(period_s: float) -> int:
     if period_ns <= 0:
         raise ValueError(f"timer period must be > 0 s, got {period_s!r}")
     return period_ns
+
+
+def apply_reset(heap: list[tuple[int, int, Any]]) -> None:
+    """The timer on top of a scheduler's ``heap`` of ``(deadline, order, timer)`` was reset: its next deadline
+    becomes the reset instant + its period (the order, creation order among equal deadlines, is kept)."""
+    _, order, timer = heap[0]
+    due = timer._restart_at + timer.period_ns
+    timer._restart_at = -1
+    heapq.heapreplace(heap, (due, order, timer))
 
 
 class PeriodicTimer:
