@@ -57,3 +57,33 @@ def test_cost_curves_plot(tmp_path, capsys) -> None:
     assert [c["actuators"] for c in out["curves"]] == [["strain_bending"], ["le_flap"],
                                                         ["strain_bending", "le_flap"]]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_design_rho_auto_predicts_what_a_session_measures(capsys) -> None:
+    from wingtunnel.control.autorho import SIGMA_MARGIN
+
+    rc = main(["design", "wing-baseline", "--airspeed-m-s", "48", "--actuators", "piezo_inboard,piezo_outboard",
+               "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    auto = out["rho_auto"]
+    assert out["rho"] == auto["rho"] and auto["criterion_met"] is True
+    pred = out["prediction"]
+    assert pred["airspeed_m_s"] == 48.0
+    ol, cl = pred["open_loop"], pred["closed_loop"]
+    assert set(ol["laser_rms_m"]) == {"tip_le", "tip_te", "mid_le", "mid_te"}
+    assert cl["tip_rms_m"] < ol["tip_rms_m"] and cl["mode1_rms"] < ol["mode1_rms"]
+    assert pred["mode1_reduction_db"] > 0
+    for a, v in cl["command_rms"].items():      # the criterion, from the reported figures
+        assert SIGMA_MARGIN * v <= out["command_limit"][a]
+    rc = main(["design", "wing-baseline", "--airspeed-m-s", "48", "--actuators", "flap", "--rho", "-1"])
+    assert rc == 2 and "--rho: expected a number > 0 or 'auto'" in capsys.readouterr().err
+
+
+def test_session_rho_is_validated_with_one_line() -> None:
+    from wingtunnel.config.session import load_session
+    from wingtunnel.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"session\.controller\.rho: expected 'auto' or a number > 0"):
+        load_session(None, {"controller": {"rho": "lots"}})
+    assert load_session(None, {"controller": {"rho": "1e-6"}})["controller"]["rho"] == "1e-6"

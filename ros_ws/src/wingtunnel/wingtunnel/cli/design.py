@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import Any
 
 from wingtunnel.cli._control_args import add_model_arguments, model_overrides, parse_airspeeds, parse_list
 
@@ -20,7 +21,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="actuator subset, e.g. piezo_inboard,piezo_outboard,flap")
     p.add_argument("--sensors", metavar="S[,S...]", help="sensor subset (default: every laser)")
     p.add_argument("--rate-hz", type=float, default=500.0, help="controller rate, 100..2000 (default 500)")
-    p.add_argument("--rho", type=float, default=1e-4, help="control weight rho (default 1e-4)")
+    p.add_argument("--rho", default="auto",
+                   help="control weight rho, or 'auto' (default): the most authority whose predicted "
+                        "commands "
+                        "stay within the limits at 3 sigma (docs/control.md)")
     p.add_argument("--stopper", choices=["stowed", "deployed"], default="stowed",
                    help="stopper configuration of the single design (a schedule has both)")
     p.add_argument("--gust-airspeed-m-s", type=float, help="where to evaluate the gust reduction "
@@ -39,41 +43,71 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import math
 
+    from wingtunnel.control.autorho import choose_rho
     from wingtunnel.control.design import DesignParameters, design_lqg
     from wingtunnel.control.performance import design_figures
     from wingtunnel.control.schedule import build_schedule, save_schedule
+    from wingtunnel.control.suppression import Sampling, predicted_pair
+    from wingtunnel.control.weights import gust_rms_rad
     from wingtunnel.errors import ConfigError
     from wingtunnel.model.registry import load_model
 
     speeds = parse_airspeeds(args.airspeed_m_s)
+    rho_auto = str(args.rho).strip().lower() == "auto"
+    try:
+        rho = 1e-4 if rho_auto else float(args.rho)
+    except ValueError:
+        raise ConfigError(f"--rho: expected a number > 0 or 'auto', got {args.rho!r}") from None
+    if not (rho_auto or (math.isfinite(rho) and rho > 0)):
+        raise ConfigError(f"--rho: expected a number > 0 or 'auto', got {args.rho!r}")
+    model = load_model(args.config, model_overrides(args))
+    rho_note = None
+    if rho_auto and model.speed_unit == "nondim":  # the auto criterion is the simulated wing's
+        rho_auto, rho_note = False, "rho auto applies to the wing models; the typical section uses 1e-4"
     if len(speeds) > 1 and not args.out:
         raise ConfigError("--airspeed-m-s: a range U0:U1:N needs --out FILE (a gain schedule)")
     acts = parse_list(args.actuators, "actuators") or []
     sensors = parse_list(args.sensors, "sensors")
-    model = load_model(args.config, model_overrides(args))
     params = DesignParameters(
         actuators=tuple(acts), sensors=None if sensors is None else tuple(sensors), rate_hz=args.rate_hz,
-        rho=args.rho, gust_rms_rad=None if args.gust_rms_deg is None else math.radians(args.gust_rms_deg),
+        rho=rho, gust_rms_rad=None if args.gust_rms_deg is None else math.radians(args.gust_rms_deg),
         sensor_noise_rms=args.sensor_noise, model_error_fraction=args.model_error)
     progress = (lambda msg: print(msg, file=sys.stderr)) if sys.stderr.isatty() else None
     stopper_pos = 1.0 if args.stopper == "deployed" else 0.0
-    result: dict[str, object] = {"model": model.name, "config_hash": model.config_hash,
+    result: dict[str, Any] = {"model": model.name, "config_hash": model.config_hash,
                                  "speed_unit": model.speed_unit}
     if args.out:
-        sched = build_schedule(model, speeds, params, progress=progress)
+        sched = build_schedule(model, speeds, params, progress=progress, rho_auto=rho_auto)
         path = save_schedule(sched, args.out)
         result["schedule"] = {"file": str(path), "airspeeds_m_s": sched.airspeeds_m_s.tolist(),
                               "configurations": sched.configurations, "rate_hz": sched.rate_hz,
                               "interpolation": sched.header["interpolation"]}
+        if rho_auto:
+            result["schedule"]["rho_auto"] = sched.header["rho_auto"]
         u_fig = speeds[len(speeds) // 2]
-        design = design_lqg(model, u_fig, params, stopper_position=stopper_pos)
     else:
         u_fig = speeds[0]
+    if rho_auto:
+        design, choice = choose_rho(model, u_fig, params, stopper_position=stopper_pos)
+        result["rho_auto"] = choice.as_dict()
+    else:
         design = design_lqg(model, u_fig, params, stopper_position=stopper_pos)
     figs = design_figures(model, design, gust_airspeed_m_s=args.gust_airspeed_m_s,
                           max_airspeed_m_s=args.max_airspeed_m_s)
+    ss = model.state_space(u_fig, stopper_position=stopper_pos)
+    ug = float(figs["gust_airspeed_m_s"])  # type: ignore[arg-type]
     result.update({"airspeed_m_s": u_fig, "stopper": args.stopper, "actuators": list(design.actuators),
-                   "sensors": list(design.sensors), "rate_hz": design.rate_hz, "rho": params.rho, **figs})
+                   "sensors": list(design.sensors), "rate_hz": design.rate_hz, "rho": design.params.rho,
+                   **figs})
+    if rho_note:
+        result["rho_note"] = rho_note
+    if model.speed_unit == "nondim":
+        result["prediction"] = None
+        result["prediction_error"] = ("sessions simulate the wing models; this model is on "
+                                      "non-dimensional time")
+    else:  # what a session at the gust airspeed measures (plant, gust and lasers at the simulator's defaults)
+        sampling = Sampling(gust_rms_rad=gust_rms_rad(ss, params.gust_rms_rad))
+        result["prediction"] = predicted_pair(model, ug, sampling, design, stopper_position=stopper_pos)
     if args.json:
         print(json.dumps(result))
     else:

@@ -28,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration-s", type=float, default=None, metavar="S", help="session length")
     p.add_argument("--controller", choices=["off", "lqg"], default=None, help="controller on (lqg) or off")
     p.add_argument("--actuators", default=None, metavar="A,...", help="actuator set, e.g. piezo_inboard,flap")
+    p.add_argument("--rho", default=None, metavar="RHO",
+                   help="control weight of the design at start: auto (default) or a number > 0")
     air = p.add_mutually_exclusive_group()
     air.add_argument("--airspeed-m-s", type=float, default=None, metavar="U", help="constant airspeed")
     air.add_argument("--ramp-m-s", default=None, metavar="U0:U1", help="airspeed ramp over the session")
@@ -72,6 +74,8 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
         ctl["actuators"] = [a.strip() for a in args.actuators.split(",") if a.strip()]
         if not ctl["actuators"]:
             raise ConfigError("--actuators: expected a comma-separated list of actuator names")
+    if args.rho is not None:
+        ctl["rho"] = args.rho
     if ctl:
         o["controller"] = ctl
     if args.airspeed_m_s is not None:
@@ -136,6 +140,29 @@ def _stopper_text(s: dict[str, Any]) -> str:
     return text if latency is None else text + f", detection latency {latency:.3f} s"
 
 
+def _db(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.1f} dB"
+
+
+def _suppression_text(sup: dict[str, Any]) -> str:
+    w = sup["window_s"]
+    head = f"suppression ({sup['airspeed_m_s'] or 0:.1f} m/s, {w[0]:.1f}-{(w[1] or 0):.1f} s): "
+    parts = []
+    for key, label, tol in (("tip", "tip RMS", "tip"), ("mode1", "mode-1 RMS", "mode1")):
+        rms = sup[f"{key}_rms_m" if key == "tip" else "mode1_rms"]
+        red = sup[f"{key}_reduction_db"]
+        t = sup["tolerance_db"].get(tol)
+        m = rms["measured"]
+        val = "n/a" if m is None else f"{m * 1e3:.3f} mm"
+        parts.append(f"{label} {val}, reduction {_db(red['measured'])} measured / "
+                     f"{_db(red['predicted'])} predicted" + ("" if t is None else f" (+/-{t:.1f})"))
+    sat = sup.get("saturated_fraction")
+    text = head + "; ".join(parts)
+    if sat is not None:
+        text += f"; actuators limited {100 * sat:.2f} % of steps"
+    return text + "".join(f"\n    note: {n}" for n in sup.get("notes") or [])
+
+
 def format_summary(s: dict[str, Any]) -> str:
     c = s["controller"]
     lines = [
@@ -149,6 +176,9 @@ def format_summary(s: dict[str, Any]) -> str:
         f"{c['rejects']} rejected readings",
         f"  bag: {s['bag']}",
     ]
+    sup = s.get("suppression")
+    if sup:
+        lines.append("  " + _suppression_text(sup))
     rows = s.get("topics") or []
     pub = sum(r["published"] or 0 for r in rows if r.get("published") is not None)
     rec = sum(r["recorded"] for r in rows)

@@ -35,7 +35,9 @@ _NODES: dict[str, Any] = {"plant_sim": plant_node, "controller": controller_node
 NODE_KEYS: dict[str, tuple[tuple[str, str, str], ...]] = {
     "controller": tuple(
         (k, "controller", k)
-        for k in ("mode", "actuators", "rate_hz", "compensator", "schedule_file", "schedule_airspeeds_m_s")
+        for k in (
+            "mode", "actuators", "rate_hz", "rho", "compensator", "schedule_file", "schedule_airspeeds_m_s"
+        )
     ),
     "stopper": (
         *((k, "stopper", k) for k in ("logic", "safety", "displacement_limit_m", "persistence_samples")),
@@ -106,6 +108,18 @@ DDS_FIELDS: tuple[Field, ...] = (
     ),
 )
 
+SUPPRESSION_FIELDS: tuple[Field, ...] = (
+    Field(
+        "settle_s",
+        float,
+        5.0,
+        ge=0,
+        le=3600,
+        doc="the suppression figures (RMS) are summed from this time on (at most half the session), after "
+        "the start-up transient (wing-baseline's slowest lightly damped mode decays in ~1.4 s)",
+    ),
+)
+
 SESSION_SCHEMA: tuple[Field, ...] = (
     node_field("plant_sim", "model"),
     node_field("plant_sim", "model_overrides"),
@@ -139,6 +153,7 @@ SESSION_SCHEMA: tuple[Field, ...] = (
     Field("plant", "dict", None, fields=PLANT_FIELDS),
     Field("bag", "dict", None, fields=BAG_FIELDS),
     Field("dds", "dict", None, fields=DDS_FIELDS),
+    Field("suppression", "dict", None, fields=SUPPRESSION_FIELDS, doc="measured vs predicted suppression"),
 )
 
 
@@ -217,6 +232,7 @@ def node_parameters(cfg: dict[str, Any], sensors: list[str] | None = None) -> di
         "lasers": [dict(s) for s in cfg["sensors"]],
         "seed": cfg["seed"],
         "duration_s": cfg["duration_s"],
+        "statistics_start_s": min(cfg["suppression"]["settle_s"], 0.5 * cfg["duration_s"]),
     }
     a = cfg["airspeed"]
     v0 = (

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,7 +57,7 @@ from wingtunnel.model.base import AeroelasticModel
 from wingtunnel.model.statespace import NamedStateSpace
 
 __all__ = ["MAX_SENSORS", "DesignParameters", "LQGDesign", "closed_loop_matrix", "design_lqg",
-           "design_lqr_continuous", "measurement_noise_rms"]
+           "design_lqr_continuous", "measurement_noise_rms", "with_rho"]
 
 FloatArray = NDArray[np.float64]
 
@@ -293,11 +293,8 @@ def design_lqg(model: AeroelasticModel | NamedStateSpace, airspeed_m_s: float, p
     if np.any(np.abs(ss.D[np.ix_(rows, cols)]) > 0):
         raise DesignError("sensors: outputs with direct feedthrough from the actuators are not supported")
     # 1. regulator
-    Q, N, Rz = state_weight(ss, acts, params.performance_weights)
-    R = input_weight(u_max, params.rho) + Rz
     Phi, Gamma = zoh(A, B, dt)
-    Qd_c, Rd, Nd = discrete_cost(A, B, Q, R, N, dt)
-    K = dlqr(Phi, Gamma, Qd_c, Rd, Nd).K
+    K = _regulator_gain(ss, acts, params, u_max, Phi, Gamma)
     # 2. process noise: gust + model error at the actuator inputs
     g_idx = ss.disturbance_names.index("gust_aoa") if "gust_aoa" in ss.disturbance_names else None
     w_gust = gust_intensity(ss, params.gust_rms_rad)
@@ -342,6 +339,38 @@ def design_lqg(model: AeroelasticModel | NamedStateSpace, airspeed_m_s: float, p
     if not rad < 1.0:
         raise DesignError(f"LQG: closed loop at the design point not stable (spectral radius {rad:.6f})")
     return design
+
+
+def _regulator_gain(ss: NamedStateSpace, acts: Sequence[str], params: DesignParameters, u_max: FloatArray,
+                    Phi: FloatArray, Gamma: FloatArray) -> FloatArray:
+    """Discrete LQR gain of the sampled-data cost (step 1 of the module docstring)."""
+    cols = ss.input_index(acts)
+    A, B = ss.A, ss.B[:, cols]
+    Q, N, Rz = state_weight(ss, acts, params.performance_weights)
+    R = input_weight(u_max, params.rho) + Rz
+    Qd_c, Rd, Nd = discrete_cost(A, B, Q, R, N, 1.0 / params.rate_hz)
+    return dlqr(Phi, Gamma, Qd_c, Rd, Nd).K
+
+
+def with_rho(design: LQGDesign, ss: NamedStateSpace, rho: float) -> LQGDesign:
+    """The same design with another control weight: only the regulator changes (the Kalman filter does not
+    depend on rho), so this costs one Riccati equation instead of a design. ``ss``: the design's condition.
+
+    Raises
+    ------
+    DesignError
+        The Riccati equation fails or the closed loop at the design point is not stable.
+    """
+    if not (math.isfinite(rho) and rho > 0):
+        raise DesignError(f"rho: expected a number > 0, got {rho!r}")
+    params = replace(design.params, rho=float(rho))
+    K = _regulator_gain(ss, design.actuators, params, design.u_max, design.Phi, design.Gamma)
+    out = replace(design, K=K, params=params)
+    Acl = closed_loop_matrix(design.Phi, design.Gamma, design.C, out)
+    rad = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+    if not rad < 1.0:
+        raise DesignError(f"LQG: closed loop at the design point not stable (spectral radius {rad:.6f})")
+    return out
 
 
 def closed_loop_matrix(Phi_p: FloatArray, Gamma_p: FloatArray, C_p: FloatArray, d: LQGDesign,

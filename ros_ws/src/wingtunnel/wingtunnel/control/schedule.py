@@ -29,7 +29,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -179,19 +179,32 @@ class GainSchedule:
 
 def build_schedule(model: AeroelasticModel, airspeeds_m_s: Sequence[float], params: DesignParameters, *,
                    configurations: Mapping[str, float] | None = None,
-                   progress: Callable[[str], None] | None = None) -> GainSchedule:
-    """Design at every grid airspeed for every stopper configuration (any failure is a DesignError)."""
+                   progress: Callable[[str], None] | None = None, rho_auto: bool = False) -> GainSchedule:
+    """Design at every grid airspeed for every stopper configuration (any failure is a DesignError).
+
+    ``rho_auto``: each grid point and configuration chooses its own rho
+    (:func:`wingtunnel.control.autorho.choose_rho`; ``params.rho`` is ignored), the choices go into the
+    header (``rho_auto``), and the interpolated schedule is checked for stability between the grid points and
+    along the stopper travel (:func:`~wingtunnel.control.autorho.check_schedule_stability`).
+    """
     grid = np.asarray(sorted(float(u) for u in airspeeds_m_s))
     if grid.size == 0 or np.any(np.diff(grid) <= 0):
         raise DesignError("airspeeds: expected one or more distinct airspeeds")
     confs = dict(DEFAULT_CONFIGURATIONS if configurations is None else configurations)
     arrays: dict[str, FloatArray] = {}
     first: LQGDesign | None = None
+    choices: dict[str, list[dict[str, Any]]] = {}
     for conf, pos in confs.items():
         stack: dict[str, list[FloatArray]] = {k: [] for k in _VARYING}
         for u in grid:
             try:
-                d = design_lqg(model, float(u), params, stopper_position=pos)
+                if rho_auto:
+                    from wingtunnel.control.autorho import choose_rho
+
+                    d, choice = choose_rho(model, float(u), params, stopper_position=pos)
+                    choices.setdefault(conf, []).append(choice.as_dict())
+                else:
+                    d = design_lqg(model, float(u), params, stopper_position=pos)
             except DesignError as exc:
                 raise DesignError(f"schedule: {conf} stopper at {u:g} {model.speed_unit}: {exc}") from None
             if progress is not None:
@@ -214,8 +227,18 @@ def build_schedule(model: AeroelasticModel, airspeeds_m_s: Sequence[float], para
         "airspeeds_m_s": grid.tolist(), "interpolation": INTERPOLATION_TEXT,
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
+    if rho_auto:
+        from wingtunnel.control.autorho import check_schedule_stability, criterion_text
+
+        rhos = [c["rho"] for cs in choices.values() for c in cs]
+        header["design"] = replace(params, rho=min(rhos)).to_json()
+        header["rho_auto"] = {"criterion": criterion_text(), "choices": choices}
     header["arrays_sha256"] = _digest(arrays)
-    return GainSchedule(header=header, arrays=arrays)
+    sched = GainSchedule(header=header, arrays=arrays)
+    if rho_auto:
+        header["rho_auto"]["max_spectral_radius"] = check_schedule_stability(
+            model, sched, stopper_positions=sorted(set(confs.values())))
+    return sched
 
 
 def save_schedule(schedule: GainSchedule, path: str | Path) -> Path:

@@ -32,6 +32,16 @@ __all__ = ["NODE_NAME", "PARAMETERS", "ControllerNode", "setup"]
 
 NODE_NAME = "controller"
 
+
+def _rho_check(v: Any) -> str | None:
+    if str(v).strip().lower() == "auto":
+        return None
+    try:
+        x = float(v)
+    except ValueError:
+        return f"expected 'auto' or a number > 0, got {v!r}"
+    return None if math.isfinite(x) and x > 0 else f"expected 'auto' or a number > 0, got {v!r}"
+
 PARAMETERS: tuple[Field, ...] = (
     Field("mode", str, "flutter", choices=("off", "vibration", "flutter"), doc="control mode"),
     Field("rate_hz", float, 500.0, choices=(250.0, 500.0, 1000.0), doc="loop rate"),
@@ -43,6 +53,20 @@ PARAMETERS: tuple[Field, ...] = (
     Field("schedule_file", str, "", doc="gain-schedule file (empty: design at start)"),
     Field("schedule_airspeeds_m_s", "list", [], ge=0, doc="design airspeeds when designing at start"),
     Field("gust_rms_rad", float, 0.0017453292519943296, ge=0, doc="design gust intensity"),
+    Field(
+        "rho",
+        str,
+        "auto",
+        check=_rho_check,
+        doc="control weight when designing at start: 'auto' (each grid point takes the most authority whose "
+        "predicted commands stay within the limits at 3 sigma, docs/control.md) or a number > 0",
+    ),
+    Field(
+        "schedule_save_path",
+        str,
+        "",
+        doc="write the gain schedule in use to this .npz (sessions: for the predicted suppression; '' none)",
+    ),
     Field(
         "deployed_threshold",
         float,

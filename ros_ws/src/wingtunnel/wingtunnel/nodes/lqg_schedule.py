@@ -4,7 +4,8 @@ Either a schedule file made by ``wingtunnel design`` (``schedule_file``; refused
 model configuration, rate, actuator or sensor set), or a schedule designed when the node starts: the model's
 LQG (:func:`wingtunnel.control.design.design_lqg`) on an airspeed grid (``schedule_airspeeds_m_s``;
 sessions pass 2.5 m/s steps covering the airspeed profile with 7.5 m/s margin; alone the node uses 10 m/s
-either side of ``initial_airspeed_m_s``), for the stowed and the deployed stopper. The node's ``mode``
+either side of ``initial_airspeed_m_s``), for the stowed and the deployed stopper. The control weight is
+``rho`` (default ``auto``: chosen per grid point, :mod:`wingtunnel.control.autorho`). The node's ``mode``
 selects the performance weights: ``flutter`` weights both modal performance
 outputs equally; ``vibration`` weights only the first (bending) mode.
 """
@@ -46,7 +47,17 @@ class LqgSchedule:
 
 
 def lqg_schedule(params: dict[str, Any]) -> LqgSchedule:
-    """Build or load the gain schedule described by the controller parameters."""
+    """Build or load the gain schedule described by the controller parameters (and save it where
+    ``schedule_save_path`` says)."""
+    sched = _schedule(params)
+    if params.get("schedule_save_path"):
+        from wingtunnel.control.schedule import save_schedule
+
+        save_schedule(sched.schedule, params["schedule_save_path"])
+    return sched
+
+
+def _schedule(params: dict[str, Any]) -> LqgSchedule:
     from wingtunnel.control.design import DesignParameters
     from wingtunnel.control.schedule import build_schedule, load_schedule
 
@@ -62,11 +73,13 @@ def lqg_schedule(params: dict[str, Any]) -> LqgSchedule:
         )
         return LqgSchedule(sched)
     weights = {"perf_mode2": 0.0} if params["mode"] == "vibration" else {}
+    auto = str(params["rho"]).strip().lower() == "auto"
     dp = DesignParameters(
         actuators=tuple(params["actuators"]),
         sensors=sensors,
         rate_hz=params["rate_hz"],
+        rho=1e-4 if auto else float(params["rho"]),
         gust_rms_rad=params["gust_rms_rad"] or None,
         performance_weights=weights,
     )
-    return LqgSchedule(build_schedule(model, _grid(params), dp))
+    return LqgSchedule(build_schedule(model, _grid(params), dp, rho_auto=auto))

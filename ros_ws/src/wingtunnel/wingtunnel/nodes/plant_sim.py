@@ -29,6 +29,7 @@ from wingtunnel.sim.actuators import ActuatorSpec
 from wingtunnel.sim.gust import DrydenGust, GustSource, NoGust, OneMinusCosineGust, SineGust, WhiteNoiseGust
 from wingtunnel.sim.plant import PlantOptions, PlantSimulator
 from wingtunnel.sim.sensors import LaserSpec
+from wingtunnel.sim.statistics import WindowStatistics
 from wingtunnel.sim.tunnel import AirspeedProfile
 from wingtunnel.transport.port import Node
 
@@ -170,6 +171,14 @@ PARAMETERS: tuple[Field, ...] = (
         "published while holding, the airspeed only from the start)",
     ),
     Field("command_timeout_s", float, 0.05, gt=0, le=60, doc="command gap reported as a controller dropout"),
+    Field(
+        "statistics_start_s",
+        float,
+        0.0,
+        ge=0,
+        doc="simulated time from which the window statistics (RMS of every published laser, of the tip "
+        "displacement and of the modal amplitudes; the session's suppression block) are summed",
+    ),
     Field(
         "wait_for_subscribers",
         dict,
@@ -334,6 +343,12 @@ class PlantSimNode:
             rate = tp.topic_spec(topic).rate_hz
             self._dec[topic] = params[key] or (max(1, round(sample_hz / rate)) if rate > 0 else 1)
         self.timer_stats = LoopTimer(period_ns)
+        start_ns = round(params["statistics_start_s"] * 1e9)
+        s.window_start_ns = start_ns
+        perf = [n for n in s.output_names if n.startswith("perf_")]
+        self.window = WindowStatistics(
+            s.laser_names, [0.5 * (ls.min_range_m + ls.max_range_m) for ls in s.lasers], perf,
+            [s.output_names.index(n) for n in perf], start_ns)
         self.cmd_latency = Ring()
         self.counts = {
             "published": 0,
@@ -495,6 +510,9 @@ class PlantSimNode:
         n_pub = len(readings)
         k = self._tick
         dec = self._dec
+        win = self.window
+        if running:
+            win.add_readings(s.t_ns, readings)
         if k % dec["/wing/actuators"] == 0:
             self._pub_act.publish(mk.joint_state(stamp, s.input_names, s.actuators.applied))
             n_pub += 1
@@ -504,11 +522,14 @@ class PlantSimNode:
         if k % dec["/wing/true_state"] == 0:
             self._pub_state.publish(mk.joint_state(stamp, s.state_names, s.x))
             n_pub += 1
+            if running:
+                win.add_outputs(s.t_ns, s.y)
         # no airspeed while holding at t = 0: the tunnel is not running yet; a safety node would otherwise
         # see the profile's airspeed with no controller command yet for as long as the hold lasts
         if k % dec["/tunnel/airspeed"] == 0 and running:
             self._pub_air.publish(mk.twist_stamped(stamp, s.airspeed_m_s))
             n_pub += 1
+            win.add_condition(s.t_ns, s.airspeed_m_s, s.stopper_position)
         if k % dec["/stopper/state"] == 0:
             self._pub_stop.publish(mk.joint_state(stamp, ("stopper_position",), (s.stopper_position,)))
             n_pub += 1
@@ -573,6 +594,7 @@ class PlantSimNode:
         if self._pub_clock is not None:
             pubs["/clock"] = self._pub_clock
         out["published_by_topic"] = mk.published_counts(pubs)
+        out["window"] = {**self.window.summary(), **self.sim.window()}
         return out
 
 

@@ -230,10 +230,20 @@ def run_session(
     bag = _bag_dir(cfg)
     if bag is not None:
         _preflight(bag, cfg, sensors)
-    with signals_as_interrupt():  # SIGTERM / SIGHUP stop a session as Ctrl-C does
-        if backend == "inproc":
-            return _run_inproc(cfg, params, sensors, bag, progress, live)
-        return _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command)
+    with tempfile.TemporaryDirectory(prefix="wingtunnel-schedule-") as work:
+        schedule = Path(work) / "controller.schedule.npz"
+        if params["controller"]["compensator"] == "lqg" and params["controller"]["mode"] != "off":
+            params["controller"]["schedule_save_path"] = str(schedule)  # what ran, for the prediction
+        with signals_as_interrupt():  # SIGTERM / SIGHUP stop a session as Ctrl-C does
+            if backend == "inproc":
+                out = _run_inproc(cfg, params, sensors, bag, progress, live)
+            else:
+                out = _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command)
+        if not out.get("interrupted"):
+            from wingtunnel.nodes.session_suppression import suppression_block
+
+            out["suppression"] = suppression_block(cfg, params, out["nodes"].get("plant_sim", {}), schedule)
+    return out
 
 
 def _run_inproc(

@@ -62,6 +62,7 @@ class ActuatorBank:
         self._cmd = [0.0] * len(specs)
         self._out = [0.0] * len(specs)
         self.saturations = 0
+        self.limited_steps = 0  # steps in which a channel was at its limit or its rate limit
 
     def set_command(self, values: NDArray[np.float64]) -> None:
         """New command vector (model input order); NaN entries are ignored (hold the previous command)."""
@@ -74,7 +75,7 @@ class ActuatorBank:
     def step(self, dt_s: float) -> NDArray[np.float64]:
         """Advance one step; returns the applied vector (a view, do not keep)."""
         out = self._out
-        sat = False
+        sat = lim_hit = False
         for i, c in enumerate(self._cmd):
             lim = self._lim[i]
             if c > lim:
@@ -84,12 +85,14 @@ class ActuatorBank:
             d = c - out[i]
             dmax = self._rate[i] * dt_s
             if d > dmax:
-                d = dmax
+                d, lim_hit = dmax, True
             elif d < -dmax:
-                d = -dmax
+                d, lim_hit = -dmax, True
             if d != 0.0:
                 out[i] += d
                 self.applied[i] = out[i]
         if sat:
             self.saturations += 1
+        if sat or lim_hit:
+            self.limited_steps += 1
         return self.applied

@@ -15,6 +15,7 @@ with :meth:`PlantSimulator.set_command`, :meth:`command_stopper` and :meth:`requ
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -138,6 +139,10 @@ class PlantSimulator:
         self._laser_list = [int(r) for r in self._laser_rows]
         self.tip_max_abs_m = 0.0
         self._tip_sumsq = 0.0
+        self.window_start_ns = 0  # tip statistics of the window (window_tip_rms_m) from here on
+        self._win_tip_sumsq = 0.0
+        self._win_steps = 0
+        self._win_limited0: int | None = None
         self._update_outputs()
 
     # -- inputs from outside -------------------------------------------------------------------------------
@@ -220,6 +225,11 @@ class PlantSimulator:
         self.tip_max_abs_m = mx
         if self._tip_list:
             self._tip_sumsq += ss / len(self._tip_list)
+            if self.t_ns >= self.window_start_ns:
+                if self._win_limited0 is None:
+                    self._win_limited0 = self.actuators.limited_steps
+                self._win_tip_sumsq += ss / len(self._tip_list)
+                self._win_steps += 1
 
     # -- outputs --------------------------------------------------------------------------------------------
     @property
@@ -236,6 +246,17 @@ class PlantSimulator:
         """RMS over all steps so far (and over the tip sensors) of the tip displacement."""
         n = self.steps + 1
         return float(np.sqrt(self._tip_sumsq / n))
+
+    def window(self) -> dict[str, float | int | None]:
+        """Tip RMS (as :attr:`tip_rms_m`) and the fraction of plant steps with an actuator at its limit or
+        rate limit, over the steps from :attr:`window_start_ns` on."""
+        n = self._win_steps
+        lim0 = self._win_limited0
+        return {
+            "tip_rms_m": math.sqrt(self._win_tip_sumsq / n) if n else None,
+            "steps": n,
+            "limited_fraction": (self.actuators.limited_steps - lim0) / n if n and lim0 is not None else None,
+        }
 
     @property
     def time_s(self) -> float:

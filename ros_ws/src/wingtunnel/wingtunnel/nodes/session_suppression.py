@@ -1,0 +1,174 @@
+"""The session's ``suppression`` block: measured RMS beside the predicted open and closed loop (issue 14).
+
+Measured (by the plant node, over its statistics window, :mod:`wingtunnel.sim.statistics`): every laser as
+published, the tip-displacement figure and the modal amplitudes at the ``/wing/true_state`` instants, and the
+fraction of plant steps with an actuator at its limit or rate limit. Predicted
+(:mod:`wingtunnel.control.suppression`): the same quantities from the sampled-data loop at the session's
+airspeed, with the session's gust, lasers, plant step and the gain schedule the controller ran (interpolated
+at that airspeed, stopper stowed). Reductions in dB are against the *predicted* open loop, so one session
+shows what it achieved. ``tolerance_db`` is the 3-sigma statistical scatter of the measured RMS for this
+record length (:func:`~wingtunnel.control.suppression.rms_tolerance_db`). Where the prediction does not
+apply (the airspeed moved in the window, the stopper moved, a gust other than white, an open loop with no steady state
+above flutter) the predicted values are null and ``notes`` says why.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from wingtunnel.control.suppression import Sampling, predicted_pair, reduction_db, rms_tolerance_db
+from wingtunnel.errors import DesignError
+
+__all__ = ["statistics_start_s", "suppression_block"]
+
+
+def statistics_start_s(cfg: dict[str, Any]) -> float:
+    """Start of the statistics window: ``suppression.settle_s``, at most half the session."""
+    return min(float(cfg["suppression"]["settle_s"]), 0.5 * float(cfg["duration_s"]))
+
+
+def _sampling(params: dict[str, dict[str, Any]]) -> Sampling:
+    from wingtunnel.sim.sensors import LaserSpec
+
+    plant = params["plant_sim"]
+    g = plant["gust"]
+    lasers = {d["name"]: LaserSpec(**d) for d in plant["lasers"]}
+    default = LaserSpec("default")
+    noise = {n: s.noise_std_m for n, s in lasers.items()}
+    res = {n: s.resolution_m for n, s in lasers.items()}
+    return Sampling(
+        gust_rms_rad=float(g["rms_rad"]),
+        gust_bandwidth_hz=float(g["bandwidth_hz"]),
+        plant_dt_s=plant["dt_ns"] * 1e-9,
+        sensor_period_s=plant["sensor_period_ns"] * 1e-9,
+        laser_noise_m=noise or default.noise_std_m,
+        laser_resolution_m=res or default.resolution_m,
+    )
+
+
+def _triple(measured: float | None, pair: dict[str, Any], key: str) -> dict[str, float | None]:
+    def get(loop: str) -> float | None:
+        p = pair.get(loop)
+        return None if p is None else p.get(key)
+
+    return {
+        "measured": measured,
+        "predicted_open_loop": get("open_loop"),
+        "predicted_closed_loop": get("closed_loop"),
+    }
+
+
+def suppression_block(
+    cfg: dict[str, Any], params: dict[str, dict[str, Any]], plant: dict[str, Any], schedule_path: Path | None
+) -> dict[str, Any] | None:
+    """The block (None when the plant reported no window: e.g. a plant that did not start)."""
+    win = plant.get("window")
+    if not win or not win.get("steps"):
+        return None
+    from wingtunnel.config.schema import validate
+    from wingtunnel.nodes import controller as controller_node
+    from wingtunnel.nodes import plant_sim as plant_node
+
+    params = {
+        "plant_sim": validate(params["plant_sim"], plant_node.PARAMETERS, "plant_sim"),
+        "controller": validate(params["controller"], controller_node.PARAMETERS, "controller"),
+    }
+    notes: list[str] = []
+    ctl = params["controller"]
+    closed = ctl["mode"] != "off"
+    v_lo, v_hi = win.get("airspeed_min_m_s"), win.get("airspeed_max_m_s")
+    airspeed = None if v_lo is None or v_hi is None else 0.5 * (v_lo + v_hi)
+    usable = True
+    if airspeed is None:
+        notes.append("no airspeed sample in the window")
+        usable = False
+    elif v_hi - v_lo > 0.01:
+        notes.append(
+            f"the airspeed moved in the window ({v_lo:g}...{v_hi:g} m/s): the prediction is for one airspeed"
+        )
+        usable = False
+    if (win.get("stopper_position_max") or 0.0) > 0.0:
+        notes.append("the stopper moved in the window: the prediction is for the stowed stopper")
+        usable = False
+    if params["plant_sim"]["gust"]["type"] != "white":
+        notes.append(
+            f"gust {params['plant_sim']['gust']['type']!r}: the prediction covers the white gust only"
+        )
+        usable = False
+    design = None
+    if closed and usable:
+        if schedule_path is None or not schedule_path.is_file():
+            notes.append("the controller's gain schedule is not available (compensator other than lqg?)")
+            usable = False
+        else:
+            from wingtunnel.control.schedule import load_schedule
+
+            assert airspeed is not None
+            design = load_schedule(schedule_path).design_at(airspeed, 0.0)
+    pair: dict[str, Any] = {}
+    tol: dict[str, float | None] = {"tip": None, "mode1": None}
+    if usable:
+        from wingtunnel.nodes.models import load_node_model
+
+        assert airspeed is not None
+        model = load_node_model(params["plant_sim"]["model"], params["plant_sim"]["model_overrides"])
+        sampling = _sampling(params)
+        step = float(params["plant_sim"]["airspeed_step_m_s"])
+        tips = params["plant_sim"]["tip_sensors"] or None
+        pair = predicted_pair(model, airspeed, sampling, design, airspeed_step_m_s=step, tip_sensors=tips)
+        for k in ("open_loop_error", "closed_loop_error"):
+            if k in pair:
+                notes.append(pair[k])
+        span = win.get("span_s") or 0.0
+        if span > 0:
+            ss = model.state_space(round(airspeed / step) * step)
+            tip_names = tips or [n for n in win["laser_rms_m"] if n.startswith("tip")]
+            try:
+                tol["tip"] = rms_tolerance_db(ss, sampling, design, [f"laser_{n}" for n in tip_names], span)
+                tol["mode1"] = rms_tolerance_db(ss, sampling, design, ["perf_mode1"], span)
+            except DesignError:
+                pass
+    mode1 = (win.get("output_rms") or {}).get("perf_mode1")
+    tip = win.get("tip_rms_m")
+    p_open = pair.get("open_loop") or {}
+    out: dict[str, Any] = {
+        "window_s": [
+            win.get("start_s"),
+            None if win.get("span_s") is None else win["start_s"] + win["span_s"],
+        ],
+        "airspeed_m_s": airspeed,
+        "controller": "on" if closed else "off",
+        "tip_rms_m": _triple(tip, pair, "tip_rms_m"),
+        "mode1_rms": _triple(mode1, pair, "mode1_rms"),
+        "laser_rms_m": {
+            n: {
+                "measured": m,
+                "predicted_open_loop": ((pair.get("open_loop") or {}).get("laser_rms_m") or {}).get(n),
+                "predicted_closed_loop": ((pair.get("closed_loop") or {}).get("laser_rms_m") or {}).get(n),
+            }
+            for n, m in (win.get("laser_rms_m") or {}).items()
+        },
+        "tip_reduction_db": {
+            "measured": reduction_db(p_open.get("tip_rms_m"), tip),
+            "predicted": pair.get("tip_reduction_db"),
+        },
+        "mode1_reduction_db": {
+            "measured": reduction_db(p_open.get("mode1_rms"), mode1),
+            "predicted": pair.get("mode1_reduction_db"),
+        },
+        "tolerance_db": tol,
+        "saturated_fraction": win.get("limited_fraction"),
+        "command_rms_predicted": (pair.get("closed_loop") or {}).get("command_rms"),
+        "notes": notes,
+    }
+    sat = out["saturated_fraction"]
+    if sat is not None and sat > 0.01:
+        out["notes"].append(
+            f"actuators at their limit or rate limit in {100 * sat:.1f} % of the plant steps: "
+            "the loop is not linear, measured and predicted may differ"
+        )
+    if not math.isfinite(float(tip or 0.0)):
+        out["notes"].append("tip RMS is not finite")
+    return out
