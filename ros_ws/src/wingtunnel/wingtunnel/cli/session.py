@@ -152,9 +152,12 @@ def _suppression_text(sup: dict[str, Any]) -> str:
         rms = sup[f"{key}_rms_m" if key == "tip" else "mode1_rms"]
         red = sup[f"{key}_reduction_db"]
         t = sup["tolerance_db"].get(tol)
-        m = rms["measured"]
-        val = "n/a" if m is None else f"{m * 1e3:.3f} mm"
-        parts.append(f"{label} {val}, reduction {_db(red['measured'])} measured / "
+        def mm(x: float | None) -> str:
+            return "n/a" if x is None else f"{x * 1e3:.3f} mm"
+        pc = rms["predicted_closed_loop"]
+        pred = f"predicted {mm(pc)} closed / {mm(rms['predicted_open_loop'])} open loop" if pc is not None \
+            else f"predicted {mm(rms['predicted_open_loop'])} open loop"
+        parts.append(f"{label} {mm(rms['measured'])} ({pred}), reduction {_db(red['measured'])} measured / "
                      f"{_db(red['predicted'])} predicted" + ("" if t is None else f" (+/-{t:.1f})"))
     sat = sup.get("saturated_fraction")
     text = head + "; ".join(parts)

@@ -239,6 +239,12 @@ def run_session(
                 out = _run_inproc(cfg, params, sensors, bag, progress, live)
             else:
                 out = _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command)
+        if schedule.is_file() and out.get("bag") and Path(out["bag"]).is_dir():
+            import shutil
+
+            from wingtunnel.report.prediction import SCHEDULE_FILE
+
+            shutil.copyfile(schedule, Path(out["bag"]) / SCHEDULE_FILE)  # the report's prediction reads it
         if not out.get("interrupted"):
             from wingtunnel.nodes.session_suppression import suppression_block
 

@@ -21,7 +21,7 @@ from typing import Any
 from wingtunnel.control.suppression import Sampling, predicted_pair, reduction_db, rms_tolerance_db
 from wingtunnel.errors import DesignError
 
-__all__ = ["statistics_start_s", "suppression_block"]
+__all__ = ["sampling_from_params", "statistics_start_s", "suppression_block"]
 
 
 def statistics_start_s(cfg: dict[str, Any]) -> float:
@@ -29,10 +29,10 @@ def statistics_start_s(cfg: dict[str, Any]) -> float:
     return min(float(cfg["suppression"]["settle_s"]), 0.5 * float(cfg["duration_s"]))
 
 
-def _sampling(params: dict[str, dict[str, Any]]) -> Sampling:
+def sampling_from_params(plant: dict[str, Any]) -> Sampling:
+    """How the plant with these (validated) parameters samples and disturbs the loop."""
     from wingtunnel.sim.sensors import LaserSpec
 
-    plant = params["plant_sim"]
     g = plant["gust"]
     lasers = {d["name"]: LaserSpec(**d) for d in plant["lasers"]}
     default = LaserSpec("default")
@@ -114,7 +114,7 @@ def suppression_block(
 
         assert airspeed is not None
         model = load_node_model(params["plant_sim"]["model"], params["plant_sim"]["model_overrides"])
-        sampling = _sampling(params)
+        sampling = sampling_from_params(params["plant_sim"])
         step = float(params["plant_sim"]["airspeed_step_m_s"])
         tips = params["plant_sim"]["tip_sensors"] or None
         pair = predicted_pair(model, airspeed, sampling, design, airspeed_step_m_s=step, tip_sensors=tips)

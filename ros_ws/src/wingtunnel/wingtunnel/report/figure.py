@@ -297,6 +297,27 @@ def _mark_model_modes(ax: Axes, data: SessionData) -> None:
                     color="0.25")
 
 
+def _predicted_overlay(ax: Axes, data: SessionData,
+                       curves: list[tuple[str, tuple[np.ndarray, np.ndarray, str]]]) -> None:
+    """The design's predicted open (grey) and closed loop (dashed, the sensor's colour) PSDs on the measured."""
+    from wingtunnel.report.prediction import predicted_tip_psds
+
+    f = np.linspace(0.25, F_MAX_HZ, 600)
+    pred, why = predicted_tip_psds(data, [s for s, _ in curves], f)
+    if why is not None:
+        ax.text(0.99, 0.02, f"no prediction: {why}", transform=ax.transAxes, ha="right", va="bottom",
+                fontsize=8, color="0.35")
+        return
+    colors = {ln.get_label(): ln.get_color() for ln in ax.get_lines()}
+    for s, row in pred.items():
+        if row.get("open_loop") is not None:
+            ax.semilogy(f, row["open_loop"] * 1e6, color="0.55", lw=1.0, ls="--",
+                        label=f"{s} predicted, open loop")
+        if row.get("closed_loop") is not None:
+            ax.semilogy(f, row["closed_loop"] * 1e6, color=colors.get(s, "k"), lw=1.3, ls="--",
+                        label=f"{s} predicted, closed loop")
+
+
 def _psd(ax: Axes, data: SessionData, model_marks: bool = True) -> None:
     ax.set_title(PANELS["psd"])
     curves = tip_psds(data)
@@ -306,6 +327,8 @@ def _psd(ax: Axes, data: SessionData, model_marks: bool = True) -> None:
     for s, (f, p, _) in curves:
         keep = (f > 0) & (f <= F_MAX_HZ)
         ax.semilogy(f[keep], p[keep] * 1e6, lw=1.2, label=s)  # m^2/Hz -> mm^2/Hz
+    if model_marks:
+        _predicted_overlay(ax, data, curves)
     f0, p0 = _summed(curves)
     peaks = tip_peaks_hz(f0, p0)
     for fp in peaks:
@@ -322,7 +345,7 @@ def _psd(ax: Axes, data: SessionData, model_marks: bool = True) -> None:
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("PSD [mm²/Hz]")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="lower left", fontsize=9, framealpha=0.85)
+    ax.legend(loc="lower left", fontsize=7, ncol=2, framealpha=0.85)
 
 
 def _spectrogram(ax: Axes, data: SessionData) -> None:

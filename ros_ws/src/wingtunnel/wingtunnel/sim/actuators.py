@@ -78,9 +78,9 @@ class ActuatorBank:
         sat = lim_hit = False
         for i, c in enumerate(self._cmd):
             lim = self._lim[i]
-            if c > lim:
+            if c >= lim:  # at the limit counts: the controller clips its command to the same limit
                 c, sat = lim, True
-            elif c < -lim:
+            elif c <= -lim:
                 c, sat = -lim, True
             d = c - out[i]
             dmax = self._rate[i] * dt_s
