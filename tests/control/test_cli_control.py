@@ -62,7 +62,8 @@ def test_cost_curves_plot(tmp_path, capsys) -> None:
 def test_design_rho_auto_predicts_what_a_session_measures(capsys) -> None:
     from wingtunnel.control.autorho import SIGMA_MARGIN
 
-    rc = main(["design", "wing-baseline", "--airspeed-m-s", "48", "--actuators", "piezo_inboard,piezo_outboard",
+    rc = main(["design", "wing-baseline", "--airspeed-m-s", "48", "--actuators",
+               "piezo_inboard,piezo_outboard",
                "--json"])
     assert rc == 0
     out = json.loads(capsys.readouterr().out)

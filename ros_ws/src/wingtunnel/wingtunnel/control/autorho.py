@@ -125,11 +125,13 @@ def choose_rho(
     rows: list[tuple[float, LQGDesign, Any, float, str]] = []
     design: LQGDesign | None = None
     if getattr(model, "speed_unit", "") == "nondim":
-        raise DesignError("rho auto: the criterion is for the simulated wing (seconds); give rho for a model on "
+        raise DesignError("rho auto: the criterion is for the simulated wing (seconds); give rho for a model "
+                          "on "
                           "non-dimensional time")
     for rho in candidates:
         if design is None:  # a bad actuator, sensor or parameter is the user's error: raised, not skipped
-            design = design_lqg(model, airspeed_m_s, replace(params, rho=rho), stopper_position=stopper_position)
+            design = design_lqg(model, airspeed_m_s, replace(params, rho=rho),
+                                stopper_position=stopper_position)
         try:
             design = with_rho(design, ss, rho)
             pred = loop_statistics(ss, sampling, design)

@@ -470,7 +470,8 @@ def rms_tolerance_db(
     Ps = _periodic_covariances(loop, "loop")
     missing = [o for o in outputs if o not in loop.output_names]
     if missing or not outputs:
-        raise DesignError(f"rms tolerance: the model has no output {missing[0] if missing else '(none given)'!r}")
+        what = missing[0] if missing else "(none given)"
+        raise DesignError(f"rms tolerance: the model has no output {what!r}")
     cs = [loop.Cy[loop.output_names.index(o)] for o in outputs]
     Ts = sampling.sensor_period_s
     var_mean = float(np.mean([np.mean([c @ P @ c for c in cs]) for P in Ps]))

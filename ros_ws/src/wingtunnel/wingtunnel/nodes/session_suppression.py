@@ -8,7 +8,8 @@ airspeed, with the session's gust, lasers, plant step and the gain schedule the 
 at that airspeed, stopper stowed). Reductions in dB are against the *predicted* open loop, so one session
 shows what it achieved. ``tolerance_db`` is the 3-sigma statistical scatter of the measured RMS for this
 record length (:func:`~wingtunnel.control.suppression.rms_tolerance_db`). Where the prediction does not
-apply (the airspeed moved in the window, the stopper moved, a gust other than white, an open loop with no steady state
+apply (the airspeed moved in the window, the stopper moved, a gust other than white, an open loop with no
+steady state
 above flutter) the predicted values are null and ``notes`` says why.
 """
 

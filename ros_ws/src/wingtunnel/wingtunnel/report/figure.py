@@ -299,7 +299,7 @@ def _mark_model_modes(ax: Axes, data: SessionData) -> None:
 
 def _predicted_overlay(ax: Axes, data: SessionData,
                        curves: list[tuple[str, tuple[np.ndarray, np.ndarray, str]]]) -> None:
-    """The design's predicted open (grey) and closed loop (dashed, the sensor's colour) PSDs on the measured."""
+    """The predicted open (grey) and closed loop (dashed, the sensor's colour) PSDs over the measured."""
     from wingtunnel.report.prediction import predicted_tip_psds
 
     f = np.linspace(0.25, F_MAX_HZ, 600)
@@ -310,11 +310,11 @@ def _predicted_overlay(ax: Axes, data: SessionData,
         return
     colors = {ln.get_label(): ln.get_color() for ln in ax.get_lines()}
     for s, row in pred.items():
-        if row.get("open_loop") is not None:
-            ax.semilogy(f, row["open_loop"] * 1e6, color="0.55", lw=1.0, ls="--",
-                        label=f"{s} predicted, open loop")
-        if row.get("closed_loop") is not None:
-            ax.semilogy(f, row["closed_loop"] * 1e6, color=colors.get(s, "k"), lw=1.3, ls="--",
+        po, pc = row.get("open_loop"), row.get("closed_loop")
+        if po is not None:
+            ax.semilogy(f, po * 1e6, color="0.55", lw=1.0, ls="--", label=f"{s} predicted, open loop")
+        if pc is not None:
+            ax.semilogy(f, pc * 1e6, color=colors.get(s, "k"), lw=1.3, ls="--",
                         label=f"{s} predicted, closed loop")
 
 

@@ -64,7 +64,7 @@ def predicted_tip_psds(data: Any, sensors: list[str], f_hz: np.ndarray
                 row[key] = None
                 continue
             try:
-                row[key] = output_psd(ss, sampling, d, f"laser_{s}", f_hz)
+                row[key] = output_psd(ss, sampling, d, f"laser_{s}", f_hz.tolist())
             except DesignError:   # e.g. the open loop above flutter has no steady state
                 row[key] = None
         out[s] = row
