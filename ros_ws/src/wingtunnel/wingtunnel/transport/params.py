@@ -25,7 +25,8 @@ from typing import Any
 from wingtunnel.config.schema import Field, load_yaml, validate
 from wingtunnel.errors import ConfigError
 
-__all__ = ["flatten", "load_ros_params", "resolve_parameters", "unflatten"]
+__all__ = ["NOT_A_ROS_VALUE", "flatten", "load_ros_params", "parse_yaml_fields", "resolve_parameters",
+           "ros_parameter_value", "unflatten"]
 
 
 def resolve_parameters(node_name: str, schema: Sequence[Field], values: Mapping[str, Any] | None,
@@ -77,6 +78,56 @@ def unflatten(data: Mapping[str, Any]) -> dict[str, Any]:
                 cur[parts[-1]] = unflatten(value)
         else:
             cur[parts[-1]] = value
+    return out
+
+
+#: :func:`ros_parameter_value` of a value ROS parameters cannot hold at all (``None``).
+NOT_A_ROS_VALUE = object()
+
+
+def ros_parameter_value(value: Any) -> Any:
+    """``value`` as a ROS 2 parameter can hold it.
+
+    ROS parameters are bool, int, float, str or a *homogeneous* array of one of those. ``None`` (a session's
+    null: "use the default") has no ROS value: :data:`NOT_A_ROS_VALUE`, so the node takes the schema default
+    (rclpy refuses to declare a statically typed parameter from ``PARAMETER_NOT_SET``). A list that is not
+    homogeneous (lists of dicts or of lists, ints mixed with floats) becomes its YAML text, which the node
+    parses back for list and dict fields. An empty list stays a list.
+    """
+    if value is None:
+        return NOT_A_ROS_VALUE
+    if isinstance(value, bool | int | float | str):
+        return value
+    if isinstance(value, list | tuple):
+        items = list(value)
+        if not items:
+            return []
+        for kind in (bool, str):
+            if all(isinstance(v, kind) for v in items):
+                return items
+        if all(isinstance(v, int) and not isinstance(v, bool) for v in items):
+            return items
+        if all(isinstance(v, int | float) and not isinstance(v, bool) for v in items):
+            return [float(v) for v in items]
+        import yaml
+
+        return yaml.safe_dump(items, default_flow_style=True).strip()
+    return value
+
+
+def parse_yaml_fields(schema: Sequence[Field], values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` (nested) with every list- or dict-kind field given as text parsed as YAML, at any depth (the
+    way :func:`ros_parameter_value` passes values ROS cannot hold)."""
+    import yaml
+
+    out = dict(values)
+    for f in schema:
+        kind = f.kind if isinstance(f.kind, str) else f.kind.__name__
+        v = out.get(f.name)
+        if kind in ("list", "dict") and isinstance(v, str):
+            out[f.name] = v = yaml.safe_load(v)
+        if kind == "dict" and f.fields and isinstance(v, dict):
+            out[f.name] = parse_yaml_fields(f.fields, v)
     return out
 
 

@@ -10,7 +10,10 @@ numeric sequences as ``array.array``, fixed arrays as numpy arrays, nested messa
 Parameters: every override the node got from ROS (launch ``parameters=[yaml]``, ``--ros-args -p``,
 ``--params-file``) is auto-declared and read back with ``get_parameters_by_prefix("")``; nested keys arrive
 dotted and are unflattened; a list/dict-valued schema field may be given as a YAML string (ROS parameters
-cannot hold nested lists). rclpy's own ``use_sim_time`` and ``start_type_description_service`` are not
+cannot hold nested lists; :func:`~wingtunnel.transport.params.ros_parameter_value` makes that text for a
+session's lists of dicts). A null value is no override (the schema default applies: rclpy cannot declare a
+typed parameter from ``PARAMETER_NOT_SET``), and after validation every parameter in force is declared, so
+``ros2 param get`` shows it. rclpy's own ``use_sim_time`` and ``start_type_description_service`` are not
 node parameters of ours and are skipped.
 """
 
@@ -24,13 +27,19 @@ from functools import cache
 from typing import Any, Literal
 
 import numpy as np
-import yaml
 from rosbags.interfaces import Nodetype
 
 from wingtunnel.config.schema import Field
 from wingtunnel.msgs.convert import NUMPY_DTYPES, fields_of, make
 from wingtunnel.msgs.typestore import msg_class
-from wingtunnel.transport.params import flatten, resolve_parameters, unflatten
+from wingtunnel.transport.params import (
+    NOT_A_ROS_VALUE,
+    flatten,
+    parse_yaml_fields,
+    resolve_parameters,
+    ros_parameter_value,
+    unflatten,
+)
 from wingtunnel.transport.port import RELIABLE_QOS, QoS
 from wingtunnel.transport.timing import TimerStats, timer_period_ns
 
@@ -210,7 +219,8 @@ class RclpyNode:
         from rclpy.node import Node as _RosNode
         from rclpy.parameter import Parameter
 
-        overrides = [Parameter(k, value=v) for k, v in flatten(dict(parameters or {})).items()]
+        overrides = [Parameter(k, value=r) for k, v in flatten(dict(parameters or {})).items()
+                     if (r := ros_parameter_value(v)) is not NOT_A_ROS_VALUE]
         if backend.use_sim_time:
             overrides.append(Parameter("use_sim_time", value=True))
         self.ros = _RosNode(name, namespace=namespace, context=backend.context,
@@ -265,12 +275,16 @@ class RclpyNode:
                            ) -> dict[str, Any]:
         raw = {k: p.value for k, p in self.ros.get_parameters_by_prefix("").items()
                if k not in _ROS_INTERNAL and not k.startswith("qos_overrides.")}
-        overrides = unflatten(raw)
-        kinds = {f.name: (f.kind if isinstance(f.kind, str) else f.kind.__name__) for f in schema}
-        for key, value in list(overrides.items()):
-            if kinds.get(key) in ("list", "dict") and isinstance(value, str):
-                overrides[key] = yaml.safe_load(value)
+        overrides = parse_yaml_fields(schema, unflatten(raw))
         self.parameters = resolve_parameters(self.name, schema, values, overrides)
+        # every parameter in force is a ROS parameter of the node, so `ros2 param get` shows it; a value ROS
+        # cannot hold (null: no value) stays undeclared
+        declared = set(raw)
+        for key, value in flatten(self.parameters).items():
+            r = ros_parameter_value(value)
+            if key in declared or r is NOT_A_ROS_VALUE or self.ros.has_parameter(key):
+                continue
+            self.ros.declare_parameter(key, r)
         return dict(self.parameters)
 
     def log(self, level: Literal["debug", "info", "warn", "error"], text: str) -> None:
