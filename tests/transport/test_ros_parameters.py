@@ -3,8 +3,9 @@
 ROS parameters hold bool, int, float, str and homogeneous arrays; a session's values also include null (use
 the default), empty lists, lists of dicts (lasers) and of lists (airspeed steps). ``ros_parameter_value`` maps
 each to what ROS holds; the node parses list/dict fields given as YAML text back. The first tests run
-everywhere (the mapping, then our own read-back rule); the last declares the default session's real parameters on real
-rclpy nodes and compares the values in force with the inproc ones (skipped where rclpy does not import).
+everywhere (the mapping, then our own read-back rule); the last declares the default session's real
+parameters on real rclpy nodes and compares the values in force with the inproc ones (skipped where rclpy
+does not import).
 """
 
 from __future__ import annotations
