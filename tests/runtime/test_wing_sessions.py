@@ -79,27 +79,20 @@ def _perf_mode1_rms(bag: str, v: float, skip_s: float, duration_s: float) -> flo
 
 @pytest.mark.dds
 def test_gust_rms_reduction_on_dds_matches_design_prediction(tmp_path: Path) -> None:
-    from wingtunnel.control.design import DesignParameters, design_lqg
-    from wingtunnel.control.performance import gust_response
-
-    v, dur = 45.0, 8.0
-    rms = {}
-    for ctl in (True, False):
-        s = run_session(_session(v, ctl, "dds", dur, str(tmp_path / f"bag{ctl}{time.time_ns()}")), "dds")
-        assert not s["stopper_deployed"]
-        rms[ctl] = _perf_mode1_rms(s["bag"], v, 1.0, dur)
-    measured_db = 20 * math.log10(rms[False] / rms[True])
-    sensors = tuple(f"laser_{s}" for s in ("tip_le", "tip_te", "mid_le", "mid_te"))
-    d = design_lqg(
-        load_node_model("wing-baseline"),
-        v,
-        DesignParameters(
-            actuators=("piezo_inboard", "piezo_outboard"),
-            sensors=sensors,
-            rate_hz=500.0,
-            gust_rms_rad=GUST_RAD,
-        ),
-    )
-    predicted = gust_response(load_node_model("wing-baseline"), d, v)
-    assert abs(measured_db - predicted.reduction_db) < 3.0
-    assert rms[False] == pytest.approx(predicted.rms_open_loop, rel=0.4)  # open-loop level, sanity
+    """A dds session (three processes, wall clock, transport latency) measures the closed-loop mode-1 RMS the
+    design predicts for it (the session's own ``suppression`` block, whose prediction is tested against
+    python-control in tests/control/test_suppression.py), within the block's derived 3-sigma tolerance; and
+    the plant's own window figure is what an independent reader (rosbags) finds in ``/wing/true_state``."""
+    v, dur = 45.0, 15.0
+    s = run_session(_session(v, True, "dds", dur, str(tmp_path / f"bag{time.time_ns()}")), "dds")
+    assert not s["stopper_deployed"]
+    sup = s["suppression"]
+    m1 = sup["mode1_rms"]
+    tol = sup["tolerance_db"]["mode1"]
+    assert 0.1 < tol < 2.5, tol
+    assert abs(20 * math.log10(m1["measured"] / m1["predicted_closed_loop"])) <= tol, (m1, tol)
+    assert sup["mode1_reduction_db"]["predicted"] > 3.0   # the design suppresses, the session shows it
+    # rosbags over the window (the bag also holds the frozen zero state published while the plant held at
+    # t = 0, hence the loose match: those samples are few and zero)
+    skip = sup["window_s"][0]
+    assert _perf_mode1_rms(s["bag"], v, skip, dur) == pytest.approx(m1["measured"], rel=0.05)
