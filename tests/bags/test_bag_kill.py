@@ -103,7 +103,12 @@ def test_sigkill_leaves_readable_prefix_and_repair_completes(tmp_path: Path) -> 
 def test_sigint_closes_bag_cleanly(tmp_path: Path) -> None:
     proc, bag = _start(tmp_path, flush_after=500)
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=30) != 0  # KeyboardInterrupt, after the context manager closed the bag
+    try:
+        assert proc.wait(timeout=30) != 0  # KeyboardInterrupt, after the context manager closed the bag
+    finally:  # a child that did not stop writes forever: never leave it running (it once ate a core)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=30)
     assert (bag / "metadata.yaml").exists()
     with open(bag / "killed_0.mcap", "rb") as fh:
         reader = make_reader(fh)
