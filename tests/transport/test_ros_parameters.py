@@ -64,8 +64,9 @@ def test_every_schema_value_maps_to_a_ros_value_and_back(mod) -> None:
                 continue
             assert _ros_holds(r), (k, r)
             ros[k] = r
-        back = resolve_parameters(mod.NODE_NAME, mod.PARAMETERS, None,
-                                  parse_yaml_fields(mod.PARAMETERS, unflatten(ros)))
+        back = resolve_parameters(
+            mod.NODE_NAME, mod.PARAMETERS, None, parse_yaml_fields(mod.PARAMETERS, unflatten(ros))
+        )
         assert back == inproc
 
 
@@ -101,8 +102,9 @@ def test_default_session_parameters_on_real_rclpy_nodes(domain_id: int, tmp_path
                     assert not node.ros.has_parameter(k)
                     continue
                 value = node.ros.get_parameter(k).value
-                assert (list(value) if isinstance(value, list | tuple) or hasattr(value, "tolist")
-                        else value) == r, k
+                assert (
+                    list(value) if isinstance(value, list | tuple) or hasattr(value, "tolist") else value
+                ) == r, k
     finally:
         be.shutdown()
         for k, v in saved.items():

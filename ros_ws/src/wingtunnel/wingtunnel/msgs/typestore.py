@@ -1,13 +1,16 @@
 """The one source of ROS 2 message definitions: rosbags' Jazzy typestore.
 
 DDS types (``wingtunnel.transport.dds``), MCAP schemas (``wingtunnel.bags``) and in-process messages all come
-from :data:`TYPESTORE`. rosbags' Jazzy store carries the common_interfaces messages but not the services
-we use, so ``std_srvs/srv/Trigger`` is registered here from its verbatim ``.srv`` text (file beside this one),
-split into ``std_srvs/srv/Trigger_Request`` and ``std_srvs/srv/Trigger_Response`` as rosidl does.
+from :data:`TYPESTORE`. rosbags' Jazzy store carries the common_interfaces messages but not
+the services we use, so ``std_srvs/srv/Trigger`` and rcl_interfaces' parameter services
+(``rcl_interfaces/srv/GetParameters`` ...) are registered here from their verbatim ``.srv`` texts
+(:data:`SERVICE_FILES`, files beside this module), each split into ``<srv>_Request`` and ``<srv>_Response`` as
+rosidl does.
 """
 
 from __future__ import annotations
 
+import re
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -18,17 +21,36 @@ from rosbags.typesys.store import Typestore
 __all__ = ["TYPESTORE", "deserialize", "msg_class", "msgdef", "serialize", "type_hash"]
 
 
-def _build() -> Typestore:
-    store = get_typestore(Stores.ROS2_JAZZY)
-    text = (Path(__file__).with_name("Trigger.srv")).read_text(encoding="utf-8")
-    lines = [ln for ln in text.splitlines() if not ln.lstrip().startswith("#")]
+#: Services not in rosbags' store: type name -> its verbatim ``.srv`` file beside this module.
+SERVICE_FILES: dict[str, str] = {
+    "std_srvs/srv/Trigger": "Trigger.srv",
+    **{f"rcl_interfaces/srv/{n}": f"rcl_interfaces/{n}.srv" for n in (
+        "ListParameters", "GetParameters", "GetParameterTypes", "DescribeParameters", "SetParameters",
+        "SetParametersAtomically")},
+}
+
+
+def _srv_types(srv: str, text: str) -> dict[str, Any]:
+    pkg = srv.split("/")[0]
+    # a bare message type (``ParameterValue[] values``) is the service's own package's message
+    lines = [re.sub(r"^(\s*)([A-Z]\w*)", rf"\1{pkg}/\2", ln) for ln in text.splitlines()
+             if not ln.lstrip().startswith("#")]
     request, response = "\n".join(lines).split("---")
     # rosidl gives an empty request structure one uint8 member named structure_needs_at_least_one_member.
     if not request.strip():
         request = "uint8 structure_needs_at_least_one_member"
     types: dict[str, Any] = {}
-    types.update(get_types_from_msg(request, "std_srvs/srv/Trigger_Request"))
-    types.update(get_types_from_msg(response, "std_srvs/srv/Trigger_Response"))
+    types.update(get_types_from_msg(request, f"{srv}_Request"))
+    types.update(get_types_from_msg(response, f"{srv}_Response"))
+    return types
+
+
+def _build() -> Typestore:
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types: dict[str, Any] = {}
+    here = Path(__file__).parent
+    for srv, fname in SERVICE_FILES.items():
+        types.update(_srv_types(srv, (here / fname).read_text(encoding="utf-8")))
     # rosbags normalises "pkg/srv/Name" to "pkg/srv/msg/Name"; keep the rosidl names.
     store.register({name.replace("/srv/msg/", "/srv/"): value for name, value in types.items()})
     return store

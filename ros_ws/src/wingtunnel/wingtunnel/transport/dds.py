@@ -278,6 +278,7 @@ class DdsNode:
         self._backend = backend
         self.name, self.namespace = validate_node_name(name, namespace)
         self._overrides = dict(parameters or {})
+        self._parameter_services: list[Any] | None = None
         self._entities = NodeEntities(self.namespace, self.name)
         self._timers: list[DdsTimer] = []
         self.publishers: list[DdsPublisher] = []
@@ -352,6 +353,10 @@ class DdsNode:
     def declare_parameters(self, schema: Sequence[Field], values: Mapping[str, Any] | None = None
                            ) -> dict[str, Any]:
         self.parameters = resolve_parameters(self.name, schema, values, self._overrides)
+        if self._parameter_services is None:  # what `ros2 param list/get/describe` calls, as on rclpy nodes
+            from wingtunnel.transport.param_services import serve_parameters
+
+            self._parameter_services = serve_parameters(self, schema, self.parameters)
         return dict(self.parameters)
 
     def log(self, level: Literal["debug", "info", "warn", "error"], text: str) -> None:
