@@ -98,8 +98,8 @@ def test_default_session_parameters_on_real_rclpy_nodes(domain_id: int, tmp_path
             # every value in force is a ROS parameter of the node (what `ros2 param get` reads)
             for k, v in flatten(got).items():
                 r = ros_parameter_value(v)
-                if r is NOT_A_ROS_VALUE:
-                    assert not node.ros.has_parameter(k)
+                if r is NOT_A_ROS_VALUE:  # declared without a value: ros2 param get says "not set"
+                    assert node.ros.get_parameter(k).type_ == node.ros.get_parameter(k).Type.NOT_SET
                     continue
                 value = node.ros.get_parameter(k).value
                 assert (

@@ -25,8 +25,13 @@ def _rosidl_hash(typename: str) -> str | None:
     return None
 
 
+PARAMETER_SERVICE_TYPES = [f"rcl_interfaces/srv/{n}_{part}" for n in (
+    "ListParameters", "GetParameters", "GetParameterTypes", "DescribeParameters", "SetParameters",
+    "SetParametersAtomically") for part in ("Request", "Response")]
+
+
 @pytest.mark.rclpy
-@pytest.mark.parametrize("typename", SESSION_TYPES)
+@pytest.mark.parametrize("typename", SESSION_TYPES + PARAMETER_SERVICE_TYPES)
 def test_type_hash_matches_rosidl(typename: str) -> None:
     expected = _rosidl_hash(typename)
     if expected is None:

@@ -277,14 +277,19 @@ class RclpyNode:
                if k not in _ROS_INTERNAL and not k.startswith("qos_overrides.")}
         overrides = parse_yaml_fields(schema, unflatten(raw))
         self.parameters = resolve_parameters(self.name, schema, values, overrides)
-        # every parameter in force is a ROS parameter of the node, so `ros2 param get` shows it; a value ROS
-        # cannot hold (null: no value) stays undeclared
+        # every parameter in force is a ROS parameter of the node, so `ros2 param get` shows it; a null (no
+        # value) is declared without one (dynamically typed, as rclpy requires): "Parameter not set"
+        from rcl_interfaces.msg import ParameterDescriptor
+
         declared = set(raw)
         for key, value in flatten(self.parameters).items():
-            r = ros_parameter_value(value)
-            if key in declared or r is NOT_A_ROS_VALUE or self.ros.has_parameter(key):
+            if key in declared or self.ros.has_parameter(key):
                 continue
-            self.ros.declare_parameter(key, r)
+            r = ros_parameter_value(value)
+            if r is NOT_A_ROS_VALUE:
+                self.ros.declare_parameter(key, None, ParameterDescriptor(dynamic_typing=True))
+            else:
+                self.ros.declare_parameter(key, r)
         return dict(self.parameters)
 
     def log(self, level: Literal["debug", "info", "warn", "error"], text: str) -> None:
