@@ -13,8 +13,8 @@ dotted and are unflattened; a list/dict-valued schema field may be given as a YA
 cannot hold nested lists; :func:`~wingtunnel.transport.params.ros_parameter_value` makes that text for a
 session's lists of dicts). A null value is no override (the schema default applies: rclpy cannot declare a
 typed parameter from ``PARAMETER_NOT_SET``), and after validation every parameter in force is declared, so
-``ros2 param get`` shows it (a null one without a value, dynamically typed: "Parameter not set"). rclpy's own ``use_sim_time`` and ``start_type_description_service`` are not
-node parameters of ours and are skipped.
+``ros2 param get`` shows it (a null one without a value, dynamically typed: "Parameter not set"). rclpy's
+own ``use_sim_time`` and ``start_type_description_service`` are not node parameters of ours and are skipped.
 """
 
 from __future__ import annotations
