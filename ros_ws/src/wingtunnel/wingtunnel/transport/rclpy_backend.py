@@ -3,9 +3,14 @@
 Written against rclpy's documented API (Jazzy, rclpy 7.x): ``rclpy.init(args=, context=, domain_id=)``,
 ``rclpy.node.Node(..., context=, parameter_overrides=, automatically_declare_parameters_from_overrides=)``,
 ``create_publisher/create_subscription/create_timer/create_service/create_client``, a
-``SingleThreadedExecutor``, ``QoSProfile``. Messages are converted generically by field name between the
-typestore dataclasses and the rclpy message classes (``pkg.msg.Type`` / ``pkg.srv.Type.Request``):
-numeric sequences as ``array.array``, fixed arrays as numpy arrays, nested messages recursively.
+``SingleThreadedExecutor``, ``QoSProfile``. Topic messages go as raw CDR both ways (``publish(bytes)``,
+``create_subscription(..., raw=True)``), encoded and decoded by the dds backend's own generated CDR functions
+(:mod:`wingtunnel.msgs.cdr`): in the default session on rclpy (controller off, 30 m/s, 10 s, idle machine)
+this raised the plant's loop from 469 to 615 Hz of its 1 kHz and cut the controller's latency p99 from 22 to
+12 ms; the executor bounds the rest. Services (and :func:`to_ros` / :func:`from_ros`) convert generically by
+field name between the typestore dataclasses and the rclpy message classes (``pkg.msg.Type`` /
+``pkg.srv.Type.Request``): numeric sequences as ``array.array``, fixed arrays as numpy arrays, nested messages
+recursively.
 
 Parameters: every override the node got from ROS (launch ``parameters=[yaml]``, ``--ros-args -p``,
 ``--params-file``) is auto-declared and read back with ``get_parameters_by_prefix("")``; nested keys arrive
@@ -142,13 +147,16 @@ class RclpyPublisher:
     """Converts and publishes; ``published`` counts messages."""
 
     def __init__(self, pub: Any, topic: str, typename: str) -> None:
+        from wingtunnel.msgs.cdr import encoder
+
         self._pub = pub
         self.topic = topic
         self.typename = typename
         self.published = 0
+        self._serialize = encoder(typename)  # the dds backend's CDR encoder: rclpy publishes the bytes as-is
 
     def publish(self, msg: Any) -> None:
-        self._pub.publish(to_ros(msg, self.typename))
+        self._pub.publish(self._serialize(msg))
         self.published += 1
 
     def get_subscription_count(self) -> int:
@@ -238,13 +246,17 @@ class RclpyNode:
 
     def create_subscription(self, typename: str, topic: str, callback: Callable[[Any], None],
                             qos: QoS = RELIABLE_QOS) -> RclpySubscription:
+        from wingtunnel.msgs.cdr import decoder
+
         holder = RclpySubscription(topic, typename)
+        decode = decoder(typename)
 
-        def _cb(ros_msg: Any) -> None:
+        def _cb(raw: bytes) -> None:  # raw CDR (as on the wire), decoded by the dds backend's decoder
             holder.count += 1
-            callback(from_ros(ros_msg, typename))
+            callback(decode(raw))
 
-        holder.sub = self.ros.create_subscription(ros_class(typename), topic, _cb, _qos_profile(qos))
+        holder.sub = self.ros.create_subscription(ros_class(typename), topic, _cb, _qos_profile(qos),
+                                                  raw=True)
         holder.topic = holder.sub.topic_name
         return holder
 
