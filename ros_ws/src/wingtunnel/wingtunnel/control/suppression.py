@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -53,6 +53,7 @@ __all__ = [
     "Sampling",
     "loop_statistics",
     "output_psd",
+    "plant_state_space",
     "predict",
     "predicted_pair",
     "reduction_db",
@@ -163,7 +164,6 @@ class _Loop:
 
     F: list[FloatArray]
     Q: list[FloatArray]
-    n_x: int
     ns: int
     nc: int
     Cy: FloatArray  # all model outputs on the augmented state (noise-free)
@@ -202,9 +202,7 @@ def _build_loop(ss: NamedStateSpace, sampling: Sampling, design: LQGDesign | Non
     Fg[ig, ig] = 0.0
     Qg = np.zeros((dim, dim))
     Qg[ig, ig] = sampling.gust_rms_rad**2
-    Fc = np.eye(dim)
-    Ec = np.zeros((dim, 0))
-    Vs = np.zeros((0, 0))
+    Fc = Ec = Vs = np.zeros((0, 0))  # the controller's map, with a design
     du_rows = du_noise = None
     if design is not None:
         rows = ss.output_index([s if s.startswith("laser_") else f"laser_{s}" for s in design.sensors])
@@ -252,7 +250,6 @@ def _build_loop(ss: NamedStateSpace, sampling: Sampling, design: LQGDesign | Non
     return _Loop(
         F=F,
         Q=Q,
-        n_x=n,
         ns=ns,
         nc=nc,
         Cy=Cy,
@@ -353,13 +350,22 @@ def predict(
     airspeed_step_m_s: float = 0.25,
     tip_sensors: Sequence[str] | None = None,
 ) -> Prediction:
-    """:func:`loop_statistics` of ``model`` at ``airspeed_m_s`` on the plant's airspeed grid (the simulator
-    uses the model at the nearest multiple of ``airspeed_step_m_s``; 0: the exact airspeed)."""
-    v = float(airspeed_m_s)
-    v_grid = round(v / airspeed_step_m_s) * airspeed_step_m_s if airspeed_step_m_s > 0 else v
-    ss = model.state_space(v_grid, stopper_position=stopper_position)
+    """:func:`loop_statistics` of ``model`` at ``airspeed_m_s`` on the plant's airspeed grid
+    (:func:`plant_state_space`)."""
+    ss = plant_state_space(model, airspeed_m_s, airspeed_step_m_s, stopper_position=stopper_position)
     p = loop_statistics(ss, sampling, design, tip_sensors=tip_sensors)
-    return Prediction(**{**p.__dict__, "airspeed_m_s": v})
+    return replace(p, airspeed_m_s=float(airspeed_m_s))
+
+
+def plant_state_space(model: Any, airspeed_m_s: float, airspeed_step_m_s: float = 0.25, *,
+                      stopper_position: float = 0.0) -> NamedStateSpace:
+    """The model the simulator integrates at ``airspeed_m_s``: the nearest point of its airspeed grid
+    (:func:`wingtunnel.sim.zoh.grid_airspeed_m_s`; a step of 0: the exact airspeed)."""
+    from wingtunnel.sim.zoh import grid_airspeed_m_s
+
+    v = float(airspeed_m_s)
+    v_grid = grid_airspeed_m_s(v, airspeed_step_m_s) if airspeed_step_m_s > 0 else v
+    return model.state_space(v_grid, stopper_position=stopper_position)
 
 
 def _correlation(
@@ -477,10 +483,12 @@ def rms_tolerance_db(
     var_mean = float(np.mean([np.mean([c @ P @ c for c in cs]) for P in Ps]))
     acc = 0.0
     for i, ci in enumerate(cs):
-        for j, cj in enumerate(cs):
+        for j in range(i, len(cs)):  # int R_ij^2 over all lags equals int R_ji^2: each pair once
+            cj = cs[j]
             Rij = _correlation(loop, Ps, ci, cj, loop.ns, Ts, max_lag_s)
             Rji = Rij if i == j else _correlation(loop, Ps, cj, ci, loop.ns, Ts, max_lag_s)
-            acc += Ts * (Rij[0] ** 2 + float(np.sum(Rij[1:] ** 2)) + float(np.sum(Rji[1:] ** 2)))
+            both = Ts * (Rij[0] ** 2 + float(np.sum(Rij[1:] ** 2)) + float(np.sum(Rji[1:] ** 2)))
+            acc += both if i == j else 2.0 * both
     var_q = 2.0 / record_s * acc / len(cs) ** 2
     rel_ms = math.sqrt(var_q) / var_mean  # relative std of the mean square
     return float(sigmas * 20.0 / math.log(10.0) * 0.5 * rel_ms)

@@ -1,16 +1,16 @@
 """The session's ``suppression`` block: measured RMS beside the predicted open and closed loop (issue 14).
 
-Measured (by the plant node, over its statistics window, :mod:`wingtunnel.sim.statistics`): every laser as
-published, the tip-displacement figure and the modal amplitudes at the ``/wing/true_state`` instants, and the
-fraction of plant steps with an actuator at its limit or rate limit. Predicted
-(:mod:`wingtunnel.control.suppression`): the same quantities from the sampled-data loop at the session's
-airspeed, with the session's gust, lasers, plant step and the gain schedule the controller ran (interpolated
-at that airspeed, stopper stowed). Reductions in dB are against the *predicted* open loop, so one session
-shows what it achieved. ``tolerance_db`` is the 3-sigma statistical scatter of the measured RMS for this
-record length (:func:`~wingtunnel.control.suppression.rms_tolerance_db`). Where the prediction does not
-apply (the airspeed moved in the window, the stopper moved, a gust other than white, an open loop with no
-steady state
-above flutter) the predicted values are null and ``notes`` says why.
+Measured by the plant node (:mod:`wingtunnel.sim.statistics`) over its statistics window, from
+``plant_sim.statistics_start_s`` (which :func:`wingtunnel.config.session.node_parameters` derives from
+``suppression.settle_s``) to the end: every laser as published, the tip-displacement figure and the modal
+amplitudes at the ``/wing/true_state`` instants, and the fraction of plant steps with an actuator at its limit
+or rate limit. Predicted (:mod:`wingtunnel.control.suppression`): the same quantities from the sampled-data
+loop at the session's airspeed, with the session's gust, lasers, plant step and the gain schedule the
+controller ran (interpolated at that airspeed, stopper stowed). Reductions in dB are against the *predicted*
+open loop, so one session shows what it achieved. ``tolerance_db`` is the 3-sigma statistical scatter of the
+measured RMS for this record length (:func:`~wingtunnel.control.suppression.rms_tolerance_db`). Where the
+prediction does not apply (the airspeed moved in the window, the stopper moved, a gust other than white, an
+open loop with no steady state above flutter) the predicted values are null and ``notes`` says why.
 """
 
 from __future__ import annotations
@@ -19,15 +19,16 @@ import math
 from pathlib import Path
 from typing import Any
 
-from wingtunnel.control.suppression import Sampling, predicted_pair, reduction_db, rms_tolerance_db
+from wingtunnel.control.suppression import (
+    Sampling,
+    plant_state_space,
+    predicted_pair,
+    reduction_db,
+    rms_tolerance_db,
+)
 from wingtunnel.errors import DesignError
 
-__all__ = ["sampling_from_params", "statistics_start_s", "suppression_block"]
-
-
-def statistics_start_s(cfg: dict[str, Any]) -> float:
-    """Start of the statistics window: ``suppression.settle_s``, at most half the session."""
-    return min(float(cfg["suppression"]["settle_s"]), 0.5 * float(cfg["duration_s"]))
+__all__ = ["sampling_from_params", "suppression_block"]
 
 
 def sampling_from_params(plant: dict[str, Any]) -> Sampling:
@@ -124,7 +125,7 @@ def suppression_block(
                 notes.append(pair[k])
         span = win.get("span_s") or 0.0
         if span > 0:
-            ss = model.state_space(round(airspeed / step) * step)
+            ss = plant_state_space(model, airspeed, step)
             tip_names = tips or [n for n in win["laser_rms_m"] if n.startswith("tip")]
             try:
                 tol["tip"] = rms_tolerance_db(ss, sampling, design, [f"laser_{n}" for n in tip_names], span)

@@ -27,7 +27,7 @@ def predicted_tip_psds(data: Any, sensors: list[str], f_hz: np.ndarray
     when there is nothing to draw."""
     from wingtunnel.config.schema import validate
     from wingtunnel.control.schedule import load_schedule
-    from wingtunnel.control.suppression import output_psd
+    from wingtunnel.control.suppression import output_psd, plant_state_space
     from wingtunnel.nodes import controller as controller_node
     from wingtunnel.nodes import plant_sim as plant_node
     from wingtunnel.nodes.models import load_node_model
@@ -53,8 +53,7 @@ def predicted_tip_psds(data: Any, sensors: list[str], f_hz: np.ndarray
             return {}, f"no {SCHEDULE_FILE} in the bag directory"
         design = load_schedule(f).design_at(v, 0.0)
     model = load_node_model(plant["model"], plant["model_overrides"])
-    step = float(plant["airspeed_step_m_s"])
-    ss = model.state_space(round(v / step) * step)
+    ss = plant_state_space(model, v, float(plant["airspeed_step_m_s"]))
     sampling = sampling_from_params(plant)
     out: dict[str, dict[str, np.ndarray | None]] = {}
     for s in sensors:

@@ -35,7 +35,7 @@ from scipy.linalg import expm
 from wingtunnel.model.base import AeroelasticModel
 from wingtunnel.model.statespace import NamedStateSpace
 
-__all__ = ["DiscreteModel", "ScheduledDiscretization", "zoh_discretize"]
+__all__ = ["DiscreteModel", "ScheduledDiscretization", "grid_airspeed_m_s", "zoh_discretize"]
 
 FloatArray = NDArray[np.float64]
 
@@ -62,6 +62,11 @@ def zoh_discretize(A: FloatArray, B: FloatArray, dt_s: float) -> tuple[FloatArra
     M[:n, n:] = B
     E = expm(M * dt_s)
     return np.ascontiguousarray(E[:n, :n]), np.ascontiguousarray(E[:n, n:])
+
+
+def grid_airspeed_m_s(airspeed_m_s: float, airspeed_step_m_s: float) -> float:
+    """The airspeed of the grid point the plant integrates at (the nearest of ``airspeed_step_m_s``)."""
+    return round(max(airspeed_m_s, 0.0) / airspeed_step_m_s) * airspeed_step_m_s
 
 
 @dataclass(frozen=True)

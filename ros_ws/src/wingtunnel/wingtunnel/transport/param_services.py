@@ -111,7 +111,7 @@ def _value_msg(kind: int, value: Any) -> Any:
     import numpy as np
 
     kw: dict[str, Any] = {"type": kind}
-    if kind in (INTEGER_ARRAY,):
+    if kind == INTEGER_ARRAY:
         kw[_FIELDS_OF_VALUE[kind]] = np.asarray(value, dtype=np.int64)
     elif kind == DOUBLE_ARRAY:
         kw[_FIELDS_OF_VALUE[kind]] = np.asarray(value, dtype=np.float64)

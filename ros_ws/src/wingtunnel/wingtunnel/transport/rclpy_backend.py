@@ -293,9 +293,8 @@ class RclpyNode:
         # value) is declared without one (dynamically typed, as rclpy requires): "Parameter not set"
         from rcl_interfaces.msg import ParameterDescriptor
 
-        declared = set(raw)
         for key, value in flatten(self.parameters).items():
-            if key in declared or self.ros.has_parameter(key):
+            if self.ros.has_parameter(key):  # an override, declared from it already
                 continue
             r = ros_parameter_value(value)
             if r is NOT_A_ROS_VALUE:
