@@ -13,3 +13,21 @@ import signal
 
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+import pytest
+
+from wingtunnel.transport import rclpy_available
+
+#: The backends a session-level test runs on with real node processes on a wall clock: dds everywhere, rclpy
+#: where it imports (a sourced ROS 2 Jazzy), skipped with the reason elsewhere (CI).
+WALL_CLOCK_BACKENDS = (
+    pytest.param("dds", marks=pytest.mark.dds),
+    pytest.param("rclpy", marks=(pytest.mark.rclpy, pytest.mark.dds, pytest.mark.skipif(
+        not rclpy_available(), reason="rclpy does not import (no ROS 2 Jazzy sourced)"))),
+)
+
+
+@pytest.fixture(params=WALL_CLOCK_BACKENDS)
+def wall_backend(request: pytest.FixtureRequest) -> str:
+    """The node processes' backend of a session-level test: ``dds``, and ``rclpy`` where it imports."""
+    return str(request.param)

@@ -79,3 +79,12 @@ def test_recorded_parameters_the_node_no_longer_has_are_ignored(tmp_path: Path) 
     res = replay_bag(bag, ["stopper"])
     assert "retired_option" in res.parameters["stopper"]
     assert res.identical
+
+
+def test_replay_does_not_wait_for_the_sessions_subscribers(session_bag: Path) -> None:
+    """A wall-clock session records ``wait_for_subscribers`` (its recorder, its other nodes) in the stopper's
+    parameters; the replay has none of those subscribers and must not hold the replayed stopper's periodic
+    ``/safety/state`` for them (it did: the replayed states were missing until the 30 s wait ran out)."""
+    res = replay_bag(session_bag, ["stopper"], param_overrides={
+        "stopper": {"wait_for_subscribers": {"/safety/state": 3, "/diagnostics": 3}}})
+    assert res.recorded_events == res.replayed_events, "\n".join(res.event_diff())

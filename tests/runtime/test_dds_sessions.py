@@ -1,4 +1,5 @@
-"""Closed loop on Cyclone DDS with every node in its own process (loopback, private domain)."""
+"""Closed loop with every node in its own process (loopback, private domain), on dds and (where it imports)
+rclpy."""
 
 from __future__ import annotations
 
@@ -29,11 +30,12 @@ def domain_id(monkeypatch: pytest.MonkeyPatch) -> int:
     return random.Random(os.getpid() * 31 + time.time_ns()).randint(100, 230)
 
 
-def test_dds_lqg_on_bounded_above_flutter_and_off_deploys(domain_id: int) -> None:
+def test_lqg_on_bounded_above_flutter_and_off_deploys(domain_id: int, wall_backend: str) -> None:
     on = run_session(
-        toy_session(V_FLUTTER + 1.0, backend="dds", duration_s=4.0, dds={"domain_id": domain_id}), "dds"
+        toy_session(V_FLUTTER + 1.0, backend=wall_backend, duration_s=4.0, dds={"domain_id": domain_id}),
+        wall_backend,
     )
-    assert on["backend"] == "dds"
+    assert on["backend"] == wall_backend
     assert on["duration_s"] == pytest.approx(4.0, abs=0.01)
     assert not on["stopper_deployed"], (on["stopper_cause"], on["nodes"]["stopper"].get("events", [])[:3])
     # no trigger at all, also not before the first command (the plant holds t = 0 without publishing the
@@ -44,18 +46,19 @@ def test_dds_lqg_on_bounded_above_flutter_and_off_deploys(domain_id: int) -> Non
     assert c["rate_hz"] > 300.0 and c["latency_p99_us"] > 0.0  # a real loop with real (nonzero) latency
     off = run_session(
         toy_session(
-            V_FLUTTER + 1.0, controller=False, backend="dds", duration_s=3.0, dds={"domain_id": domain_id}
+            V_FLUTTER + 1.0, controller=False, backend=wall_backend, duration_s=3.0,
+            dds={"domain_id": domain_id}
         ),
-        "dds",
+        wall_backend,
     )
     assert off["stopper_deployed"] and off["stopper_cause"] == "displacement_limit"
     assert off["airspeed_final_m_s"] < V_FLUTTER
 
 
-def test_dds_controller_killed_and_restarted(tmp_path: Path, domain_id: int) -> None:
+def test_controller_killed_and_restarted(tmp_path: Path, domain_id: int, wall_backend: str) -> None:
     # 12 s: the restarted controller (a new Python process: imports, schedule, discovery) needs a few
     # seconds on a loaded 2-vCPU machine before it commands again
-    cfg = toy_session(V_FLUTTER - 3.0, backend="dds", duration_s=12.0, limit_m=0.05, gust_rms_rad=0.01)
+    cfg = toy_session(V_FLUTTER - 3.0, backend=wall_backend, duration_s=12.0, limit_m=0.05, gust_rms_rad=0.01)
     params = node_parameters(cfg)
     params["plant_sim"]["wait_for_command_s"] = 60.0
     env = session_env(domain_id)
@@ -66,7 +69,8 @@ def test_dds_controller_killed_and_restarted(tmp_path: Path, domain_id: int) -> 
         pf.write_text(json.dumps(params[name]))
         log = (tmp_path / f"{name}{tag}.log").open("wb")
         return subprocess.Popen(
-            node_command(name, "dds", pf, tmp_path / f"{name}{tag}.summary.json", realtime_priority=20),
+            node_command(name, wall_backend, pf, tmp_path / f"{name}{tag}.summary.json",
+                         realtime_priority=20),
             env=env,
             stdout=subprocess.DEVNULL,
             stderr=log,
@@ -111,9 +115,11 @@ def _probe(tmp_path: Path) -> bytes:
     return f.read_bytes() if f.is_file() else b""
 
 
-def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int, tmp_path: Path) -> None:
+def test_stopper_cli_deploys_and_resets_a_running_session(domain_id: int, tmp_path: Path,
+                                                          wall_backend: str) -> None:
     """`wingtunnel stopper deploy|reset --domain-id N` (the dds equivalent of `ros2 service call`) against
-    the stopper of a running dds session: nothing to reset (exit 1), manual deploy (0), reset (0)."""
+    the stopper of a running session (dds, or rclpy: our client on the wire to an rclpy service): nothing to
+    reset (exit 1), manual deploy (0), reset (0)."""
     import sys
 
     import yaml
@@ -126,8 +132,8 @@ def test_stopper_cli_deploys_and_resets_a_running_dds_session(domain_id: int, tm
     # sensor/controller timeout deploy); this test is about the service path, not the watchdogs
     # the session runs far longer than the CLI calls need and is ended by SIGINT once they are done (a
     # session interrupted prints its summary): the calls cannot race the session's end
-    cfg = toy_session(V_FLUTTER - 8.0, backend="dds", duration_s=600.0, gust_rms_rad=0.002, limit_m=0.04,
-                      dds={"domain_id": domain_id})
+    cfg = toy_session(V_FLUTTER - 8.0, backend=wall_backend, duration_s=600.0, gust_rms_rad=0.002,
+                      limit_m=0.04, dds={"domain_id": domain_id})
     cfg["stopper"]["safety"] = {k: {"enabled": False} for k in
                                 ("sensor_watchdog", "controller_watchdog", "airspeed", "growth")}
     session_file = tmp_path / "session.yaml"

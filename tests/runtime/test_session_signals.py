@@ -1,4 +1,5 @@
-"""A dds session stopped from outside, as a script, systemd or a CI runner stops it (real processes).
+"""A session (dds, and rclpy where it imports) stopped from outside, as a script, systemd or a CI runner
+stops it (real processes).
 
 SIGTERM and SIGHUP to the ``wingtunnel session`` process do what Ctrl-C does: every node stopped, the bag
 closed (``metadata.yaml``, everything published recorded), the summary printed (exit status 130). A session
@@ -30,9 +31,9 @@ HERE = Path(__file__).resolve().parent
 V_FLUTTER = toy.flutter_speed(toy.make_model())
 
 
-def _start(tmp_path: Path) -> tuple[subprocess.Popen[str], Path]:
+def _start(tmp_path: Path, backend: str) -> tuple[subprocess.Popen[str], Path]:
     domain = random.Random(os.getpid() * 31 + time.time_ns()).randint(100, 230)
-    cfg = toy_session(V_FLUTTER - 8.0, backend="dds", duration_s=600.0, gust_rms_rad=0.002, limit_m=0.04,
+    cfg = toy_session(V_FLUTTER - 8.0, backend=backend, duration_s=600.0, gust_rms_rad=0.002, limit_m=0.04,
                       dds={"domain_id": domain})
     bag = tmp_path / "bag"
     cfg["bag"] = {"enabled": True, "dir": str(bag)}
@@ -71,8 +72,8 @@ def _cleanup(sess: subprocess.Popen[str], kids: list[psutil.Process]) -> None:
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_sigterm_and_sighup_stop_every_node_close_the_bag_and_print_the_summary(
-        tmp_path: Path, sig: signal.Signals) -> None:
-    sess, bag = _start(tmp_path)
+        tmp_path: Path, sig: signal.Signals, wall_backend: str) -> None:
+    sess, bag = _start(tmp_path, wall_backend)
     kids: list[psutil.Process] = []
     try:
         kids = _running_children(sess, bag)
@@ -84,7 +85,7 @@ def test_sigterm_and_sighup_stop_every_node_close_the_bag_and_print_the_summary(
     finally:
         _cleanup(sess, kids)
     summary = json.loads(out)
-    assert summary["interrupted"] and summary["bag"] == str(bag)
+    assert summary["interrupted"] and summary["bag"] == str(bag) and summary["backend"] == wall_backend
     assert (bag / "metadata.yaml").is_file()
     rows = {r["topic"]: r for r in summary["topics"]}
     lasers = [r for t, r in rows.items() if t.startswith("/wing/laser/")]
@@ -100,8 +101,8 @@ def test_sigterm_and_sighup_stop_every_node_close_the_bag_and_print_the_summary(
     assert counted == {t: r["recorded"] for t, r in rows.items() if r["recorded"]}
 
 
-def test_sigkill_of_the_session_leaves_no_node_running(tmp_path: Path) -> None:
-    sess, bag = _start(tmp_path)
+def test_sigkill_of_the_session_leaves_no_node_running(tmp_path: Path, wall_backend: str) -> None:
+    sess, bag = _start(tmp_path, wall_backend)
     kids: list[psutil.Process] = []
     try:
         kids = _running_children(sess, bag)

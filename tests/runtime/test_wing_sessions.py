@@ -77,14 +77,16 @@ def _perf_mode1_rms(bag: str, v: float, skip_s: float, duration_s: float) -> flo
     return float(np.sqrt(np.mean(z**2)))
 
 
-@pytest.mark.dds
-def test_gust_rms_reduction_on_dds_matches_design_prediction(tmp_path: Path) -> None:
-    """A dds session (three processes, wall clock, transport latency) measures the closed-loop mode-1 RMS the
-    design predicts for it (the session's own ``suppression`` block, whose prediction is tested against
-    python-control in tests/control/test_suppression.py), within the block's derived 3-sigma tolerance; and
-    the plant's own window figure is what an independent reader (rosbags) finds in ``/wing/true_state``."""
+def test_gust_rms_reduction_on_a_wall_clock_matches_design_prediction(tmp_path: Path, wall_backend: str
+                                                                       ) -> None:
+    """A dds or rclpy session (three processes, wall clock, transport latency) measures the closed-loop
+    mode-1 RMS the design predicts for it (the session's own ``suppression`` block, whose prediction is
+    tested against python-control in tests/control/test_suppression.py), within the block's derived 3-sigma
+    tolerance; and the plant's own window figure is what an independent reader (rosbags) finds in
+    ``/wing/true_state``."""
     v, dur = 45.0, 15.0
-    s = run_session(_session(v, True, "dds", dur, str(tmp_path / f"bag{time.time_ns()}")), "dds")
+    bag = str(tmp_path / f"bag{time.time_ns()}")
+    s = run_session(_session(v, True, wall_backend, dur, bag), wall_backend)
     assert not s["stopper_deployed"]
     sup = s["suppression"]
     m1 = sup["mode1_rms"]

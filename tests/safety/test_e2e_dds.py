@@ -1,5 +1,6 @@
-"""Safety end to end on Cyclone DDS: the three nodes as separate processes on loopback (private domain), the
-real wing-baseline model, the session's default stopper (the Supervisor).
+"""Safety end to end on real node processes (dds, and rclpy where it imports): the three nodes as separate
+processes on loopback (private domain), the real wing-baseline model, the session's default stopper (the
+Supervisor).
 
 Independent numbers: the stowed flutter speed from numpy eigenvalues of the model (bisection here, not the
 supervisor's analysis), the laser readings and the deploy command read back from the bag with rosbags, and
@@ -25,7 +26,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from wingtunnel.config.session import load_session, node_parameters
 from wingtunnel.nodes.models import laser_names, load_node_model
-from wingtunnel.nodes.session_run import node_command, run_session, session_env
+from wingtunnel.nodes.session_run import node_command, run_session, session_env, wall_clock_parameters
 from wingtunnel.safety.schema import validate_safety_config
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
@@ -72,21 +73,22 @@ def _bag_series(bag: Path) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], li
     return out, cmd
 
 
-def test_dds_ramp_through_flutter_growth_deploys_before_the_limit_then_decays(
-    tmp_path: Path, domain_id: int
+def test_ramp_through_flutter_growth_deploys_before_the_limit_then_decays(
+    tmp_path: Path, domain_id: int, wall_backend: str
 ) -> None:
-    """Issue 6 (a) on dds: controller off, 0.5 m/s^2 through the stowed flutter speed, the default gust."""
+    """Issue 6 (a) on a wall clock: controller off, 0.5 m/s^2 through the stowed flutter speed, the default
+    gust."""
     u_f = _flutter_speed()
     u0, u1, rate = 0.94 * u_f, 1.08 * u_f, 0.5
     ramp_s = (u1 - u0) / rate
     bag = tmp_path / "ramp"
     cfg = load_session(None, {
-        "backend": "dds", "duration_s": 1.0 + ramp_s + 3.0, "seed": 7,
+        "backend": wall_backend, "duration_s": 1.0 + ramp_s + 3.0, "seed": 7,
         "airspeed": {"kind": "ramp", "start_m_s": u0, "end_m_s": u1, "ramp_start_s": 1.0,
                      "ramp_end_s": 1.0 + ramp_s},
         "controller": {"enabled": False}, "dds": {"domain_id": domain_id},
         "bag": {"enabled": True, "dir": str(bag)}})
-    s = run_session(cfg, "dds")
+    s = run_session(cfg, wall_backend)
     assert s["stopper_deployed"] and s["stopper_cause"] == "growth", s
     lasers, cmd = _bag_series(bag)
     t_deploy = next(t for t, v in cmd if v == 1.0)
@@ -107,18 +109,18 @@ def test_dds_ramp_through_flutter_growth_deploys_before_the_limit_then_decays(
     assert s["airspeed_final_m_s"] < u_f  # speed-down requested and followed
 
 
-def test_dds_controller_killed_above_flutter_deploys_within_the_watchdog_timeout(
-    tmp_path: Path, domain_id: int
+def test_controller_killed_above_flutter_deploys_within_the_watchdog_timeout(
+    tmp_path: Path, domain_id: int, wall_backend: str
 ) -> None:
     """Issue 6 (b): the default session (LQG at 57 m/s, above the 53.5 m/s open-loop flutter speed) on dds;
     the controller process is SIGKILLed mid-session; the stopper deploys on ``controller_timeout`` within the
     watchdog timeout of the kill, and the wing survives it."""
     u_f = _flutter_speed()
-    cfg = load_session(None, {"backend": "dds", "duration_s": 10.0, "dds": {"domain_id": domain_id}})
+    cfg = load_session(None, {"backend": wall_backend, "duration_s": 10.0, "dds": {"domain_id": domain_id}})
     assert cfg["airspeed"]["airspeed_m_s"] > u_f
     params = node_parameters(cfg, laser_names(cfg["model"], cfg["model_overrides"]))
+    wall_clock_parameters(cfg, params)
     params["plant_sim"]["wait_for_command_s"] = 120.0
-    params["plant_sim"]["prewarm_speed_down"] = True
     env = session_env(domain_id)
     procs: dict[str, subprocess.Popen[bytes]] = {}
 
@@ -126,7 +128,7 @@ def test_dds_controller_killed_above_flutter_deploys_within_the_watchdog_timeout
         pf = tmp_path / f"{name}.json"
         pf.write_text(json.dumps(params[name]))
         return subprocess.Popen(
-            node_command(name, "dds", pf, tmp_path / f"{name}.summary.json", realtime_priority=20),
+            node_command(name, wall_backend, pf, tmp_path / f"{name}.summary.json", realtime_priority=20),
             env=env, stdout=subprocess.DEVNULL, stderr=(tmp_path / f"{name}.log").open("wb"))
 
     def log(name: str) -> bytes:

@@ -30,7 +30,7 @@ def test_deadlines_are_absolute_and_overruns_skip_whole_periods(monkeypatch: Any
             clock.t += timeout_ns
             return 0
 
-        monkeypatch.setattr(be, "_wait", fake_wait)  # the backend's one wait (WaitSet + triggered drains)
+        monkeypatch.setattr(be._loop, "wait", fake_wait)  # the backend's one wait (WaitSet, triggered drains)
         node = be.create_node("loop")
         period = 2_000_000
         starts: list[int] = []

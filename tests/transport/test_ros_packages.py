@@ -75,14 +75,16 @@ def test_bringup_parameters_validate_against_node_schemas(node: str) -> None:
     validate(params, load_node_module(node).PARAMETERS, node)  # raises ConfigError on a bad key/value
 
 
-# launch-only keys of the bringup YAML (no session equivalent)
-_LAUNCH_ONLY = {"plant_sim": {"wait_for_command_s"}, "controller": {"compensator"}, "stopper": set()}
+# launch-only keys of the bringup YAML: the launch has no session start timeout (the plant waits longer for
+# the controller's design) and no recorder whose matching the plant would wait for
+_LAUNCH_ONLY = {"plant_sim": {"wait_for_command_s", "wait_for_subscribers"}, "controller": set(),
+                "stopper": set()}
 
 
 def _leaves(d: dict, prefix: str = "") -> dict[str, object]:
     out: dict[str, object] = {}
     for k, v in d.items():
-        if isinstance(v, dict):
+        if isinstance(v, dict) and v:
             out.update(_leaves(v, f"{prefix}{k}."))
         else:
             out[prefix + k] = v
@@ -92,20 +94,26 @@ def _leaves(d: dict, prefix: str = "") -> dict[str, object]:
 @pytest.mark.parametrize("node", list(NODE_PKGS.values()))
 def test_bringup_parameters_equal_the_default_session(node: str) -> None:
     """`ros2 launch wingtunnel_bringup session.launch.py` runs the same session as `wingtunnel session`: every
-    value in the bringup YAML equals the node parameter the default session gives (a 10x smaller gust there
-    was a bug)."""
+    parameter in force on the launched node (the bringup YAML over the node's schema defaults) equals the one
+    the default session gives that node on a wall-clock backend (a 10x smaller gust there was a bug; so were
+    the launched stopper watching all four lasers, the controller designing another airspeed grid and the
+    plant's suppression window starting at t = 0)."""
     from wingtunnel.config.session import load_session, node_parameters
     from wingtunnel.nodes.models import laser_names
+    from wingtunnel.nodes.session_run import wall_clock_parameters
 
     cfg = load_session()
-    expected = _leaves(node_parameters(cfg, laser_names(cfg["model"], cfg["model_overrides"]))[node])
-    given = _leaves(load_ros_params(PARAMS, node))
-    for key, value in given.items():
+    params = node_parameters(cfg, laser_names(cfg["model"], cfg["model_overrides"]))
+    wall_clock_parameters(cfg, params)
+    module = load_node_module(node)
+    expected = _leaves(validate(params[node], module.PARAMETERS, node))
+    launched = _leaves(validate(load_ros_params(PARAMS, node), module.PARAMETERS, node))
+    for key in sorted(set(expected) | set(launched)):
         if key.split(".")[0] in _LAUNCH_ONLY[node]:
             continue
-        assert key in expected, f"{node}.{key} is not a parameter of the default session"
-        same = value == pytest.approx(expected[key]) if isinstance(value, float) else value == expected[key]
-        assert same, f"{node}.{key}: bringup {value!r} != session {expected[key]!r}"
+        value, want = launched.get(key, "<absent>"), expected.get(key, "<absent>")
+        same = value == pytest.approx(want) if isinstance(value, float) else value == want
+        assert same, f"{node}.{key}: bringup {value!r} != session {want!r}"
 
 
 def test_launch_file_starts_the_three_nodes_with_the_yaml() -> None:

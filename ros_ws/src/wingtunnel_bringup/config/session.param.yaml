@@ -21,6 +21,8 @@ plant_sim:
       seed: 2
     speed_down_rate_m_s2: 5.0
     stopper_travel_time_s: 0.1
+    prewarm_speed_down: true    # speed-down models built before the loop, not in it
+    statistics_start_s: 5.0     # suppression figures from t = 5 s (session suppression.settle_s)
 controller:
   ros__parameters:
     mode: flutter
@@ -30,7 +32,11 @@ controller:
     model: wing-baseline
     initial_airspeed_m_s: 57.0
     gust_rms_rad: 0.0017453292519943296
+    schedule_airspeeds_m_s: [50.0, 52.5, 55.0, 57.5, 60.0, 62.5, 65.0]  # the profile +- 7.5 m/s
+    phase_offset_s: 0.0001      # ticks just after each period's laser samples arrive
 stopper:
   ros__parameters:
     logic: supervisor           # every trigger of docs/safety.md; the displacement limit is the safety default
     speed_down_target_m_s: 0.0
+    sensors: [tip_le, tip_te, mid_le, mid_te]
+    monitored_sensors: [tip_le, tip_te]

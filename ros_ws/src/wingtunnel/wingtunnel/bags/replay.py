@@ -384,6 +384,8 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
         if stale:  # recorded by an older version of the node: keep what still exists, say what was dropped
             values = {k: v for k, v in values.items() if k in known}
             source += f" (ignored keys the node no longer has: {', '.join(stale)})"
+        if "wait_for_subscribers" in known:  # session wiring, not logic: no recorder here to wait for
+            values["wait_for_subscribers"] = {}
         parameters[name] = source
         tap = _TapNode(sim.create_node(mod.NODE_NAME), lambda *_: None)
         rp = _Replayed(name, tap, None, params_source=source)

@@ -25,6 +25,7 @@ from wingtunnel.config.schema import Field
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.compensator import Compensator, Schedule, ZeroCompensator, load_schedule
+from wingtunnel.nodes.subscriber_gate import GATE_FIELDS, SubscriberGate
 from wingtunnel.nodes.timing import LoopTimer, Ring
 from wingtunnel.transport.port import Node
 
@@ -93,6 +94,7 @@ PARAMETERS: tuple[Field, ...] = (
     ),
     Field("phase_samples", int, 2000, ge=10, le=100_000, doc="laser arrivals the phase is measured over"),
     Field("sample_timeout_s", float, 0.05, gt=0, le=60, doc="no laser sample this long: a sensor dropout"),
+    *GATE_FIELDS,
 )
 
 
@@ -140,6 +142,9 @@ class ControllerNode:
         self._pub_cmd = node.create_publisher(spec.typename, "/wing/command", spec.qos)
         spec = tp.topic_spec("/diagnostics")
         self._pub_diag = node.create_publisher(spec.typename, "/diagnostics", spec.qos)
+        pubs = {"/wing/command": self._pub_cmd, "/diagnostics": self._pub_diag}
+        self._gate = SubscriberGate(node.name, pubs, params["wait_for_subscribers"], node.now_ns(),
+                                    round(params["wait_for_subscribers_s"] * 1e9))
         period_ns = round(1e9 / params["rate_hz"])
         self.loop = LoopTimer(period_ns)
         self.latency = Ring()
@@ -256,6 +261,8 @@ class ControllerNode:
     def _on_timer(self) -> None:
         node = self.node
         now = node.now_ns()
+        if not self._gate.opened and not self._gate.is_open(now):
+            return  # no command before every subscriber of the session has matched (wait_for_subscribers)
         self.loop.begin(now)
         last = self._last_rx_ns
         if last is not None:

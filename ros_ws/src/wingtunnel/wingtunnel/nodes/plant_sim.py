@@ -24,6 +24,7 @@ from wingtunnel.config.schema import Field
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.models import load_node_model
+from wingtunnel.nodes.subscriber_gate import SubscriberGate
 from wingtunnel.nodes.timing import LoopTimer, Ring
 from wingtunnel.sim.actuators import ActuatorSpec
 from wingtunnel.sim.gust import DrydenGust, GustSource, NoGust, OneMinusCosineGust, SineGust, WhiteNoiseGust
@@ -379,25 +380,9 @@ class PlantSimNode:
         by_topic.update({"/wing/actuators": self._pub_act, "/tunnel/gust": self._pub_gust,
                          "/wing/true_state": self._pub_state, "/tunnel/airspeed": self._pub_air,
                          "/stopper/state": self._pub_stop, "/diagnostics": self._pub_diag})
-        unknown = sorted(set(params["wait_for_subscribers"]) - set(by_topic) - {"/clock"})
-        if unknown:
-            from wingtunnel.errors import ConfigError
-
-            raise ConfigError(f"{node.name}.wait_for_subscribers: {unknown[0]!r} is not a topic this node "
-                              f"publishes (one of {', '.join(sorted(by_topic))})")
-        self._waiting_subscribers = [(by_topic[t], int(n)) for t, n in params["wait_for_subscribers"].items()
-                                     if t in by_topic and int(n) > 0]
+        self._gate = SubscriberGate(node.name, by_topic, params["wait_for_subscribers"], self.t_created_ns,
+                                    round(params["wait_for_command_s"] * 1e9))
         self.timer = node.create_timer(period_ns * 1e-9, self._on_timer)
-
-    def _subscribers_matched(self, now: int) -> bool:
-        """Every topic of ``wait_for_subscribers`` has its subscribers (or the wait is over)."""
-        if now - self.t_created_ns >= self.p["wait_for_command_s"] * 1e9:
-            self._waiting_subscribers = []
-            return True
-        pending = [(pub, n) for pub, n in self._waiting_subscribers
-                   if hasattr(pub, "get_subscription_count") and pub.get_subscription_count() < n]
-        self._waiting_subscribers = pending
-        return not pending
 
     # -- subscriptions ----------------------------------------------------------------------------------
     def _on_command(self, msg: Any) -> None:
@@ -456,7 +441,7 @@ class PlantSimNode:
                 node.log("info", "simulation started" + ("" if self._last_cmd_ns else " (no command yet)"))
         t0 = self.t_start_ns
         n_pub = 0
-        if t0 is None and self._waiting_subscribers and not self._subscribers_matched(now):
+        if t0 is None and not self._gate.is_open(now):
             pass  # holding, publishing nothing until every subscriber has matched (wait_for_subscribers)
         elif t0 is None:
             # holding at t = 0: the frozen readings, stamped now (the controller's first command needs them)

@@ -320,15 +320,30 @@ def _run_inproc(
     return out
 
 
+def wall_clock_parameters(cfg: dict[str, Any], params: dict[str, dict[str, Any]]) -> None:
+    """What a session on a wall clock (node processes) adds to the node parameters ``params`` of ``cfg``
+    (in place): the plant waits for the first command up to the start timeout and builds its speed-down
+    models before the loop, and the controller ticks just after the lasers of each period arrive. The
+    bringup YAML (``ros2 launch``) carries the same values (tested)."""
+    params["plant_sim"]["wait_for_command_s"] = cfg["dds"]["start_timeout_s"]
+    for name in ("controller", "stopper"):
+        params[name]["wait_for_subscribers_s"] = cfg["dds"]["start_timeout_s"]
+    params["plant_sim"]["prewarm_speed_down"] = True  # no model builds inside the real-time loop
+    if not params["controller"].get("phase_offset_s"):
+        params["controller"]["phase_offset_s"] = cfg["dds"]["controller_phase_offset_s"]
+
+
 def expected_subscribers(params: dict[str, dict[str, Any]], sensors: list[str], *, stopper: bool,
-                         recorder: bool, bridge: bool) -> dict[str, int]:
-    """Topic -> number of processes of this session that subscribe to it (the plant holds its first sample
-    until all have matched: the bag then has every sample the plant publishes). From the topic table's
-    ``SUBSCRIBES``; the first version of the stopper logic subscribes to its monitored lasers only."""
+                         recorder: bool, bridge: bool, publisher: str = "plant_sim") -> dict[str, int]:
+    """Topic -> number of processes of this session that subscribe to it, for the topics ``publisher``
+    publishes (each node holds its first periodic message until all have matched: the bag then has every
+    message the session publishes). From the topic table's ``SUBSCRIBES``; the first version of the
+    stopper logic subscribes to its monitored lasers only."""
     from wingtunnel.msgs import topics as tp
 
     monitored = list(params["stopper"].get("monitored_sensors") or []) or sensors
-    lists = [tp.subscribed_topics("controller", sensors, monitored)]
+    lists = [tp.subscribed_topics("plant_sim", sensors, monitored),
+             tp.subscribed_topics("controller", sensors, monitored)]
     if stopper:
         if params["stopper"].get("logic", "supervisor") == "supervisor":
             lists.append(tp.subscribed_topics("stopper", sensors, monitored))
@@ -338,7 +353,7 @@ def expected_subscribers(params: dict[str, dict[str, Any]], sensors: list[str], 
     counts: dict[str, int] = {}
     for topics in lists:
         for t in topics:
-            if tp.topic_spec(t).publisher in ("plant_sim", "*"):  # what the plant publishes
+            if tp.topic_spec(t).publisher in (publisher, "*"):  # what that node publishes
                 counts[t] = counts.get(t, 0) + 1
     return counts
 
@@ -395,13 +410,12 @@ def _run_processes(
     print(f"wingtunnel session: {backend} domain {domain} (manual deploy / reset: wingtunnel stopper "
           f"deploy|reset --domain-id {domain})", file=sys.stderr)
     start_timeout = cfg["dds"]["start_timeout_s"]
-    rt_prio = cfg["dds"]["realtime_priority"] if backend == "dds" else 0
-    params["plant_sim"]["wait_for_command_s"] = start_timeout
-    params["plant_sim"]["prewarm_speed_down"] = True  # no model builds inside the real-time loop
-    if not params["controller"].get("phase_offset_s"):
-        params["controller"]["phase_offset_s"] = cfg["dds"]["controller_phase_offset_s"]
-    params["plant_sim"]["wait_for_subscribers"] = expected_subscribers(
-        params, sensors, stopper=cfg["stopper"]["enabled"], recorder=bag is not None, bridge=live is not None)
+    rt_prio = cfg["dds"]["realtime_priority"]  # both wall-clock backends: the loops are ours on each
+    wall_clock_parameters(cfg, params)
+    for name in ("plant_sim", "controller", "stopper"):
+        params[name]["wait_for_subscribers"] = expected_subscribers(
+            params, sensors, stopper=cfg["stopper"]["enabled"], recorder=bag is not None,
+            bridge=live is not None, publisher=name)
     interrupted = False
     with tempfile.TemporaryDirectory(prefix="wingtunnel-session-") as tmp:
         tmpd = Path(tmp)

@@ -15,6 +15,7 @@ from wingtunnel.config.schema import Field
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.models import laser_names
+from wingtunnel.nodes.subscriber_gate import GATE_FIELDS, SubscriberGate
 from wingtunnel.nodes.timing import LoopTimer
 from wingtunnel.safety.logic import DeployDecision, StopperLogic, StopperLogicConfig
 from wingtunnel.safety.schema import validate_safety_config
@@ -67,6 +68,7 @@ PARAMETERS: tuple[Field, ...] = (
     Field("tick_period_s", float, 0.001, gt=0, le=1, doc="supervisor: watchdog tick period"),
     Field("state_period_s", float, 0.1, gt=0, le=60),
     Field("diagnostics_period_s", float, 1.0, gt=0, le=60),
+    *GATE_FIELDS,
 )
 
 
@@ -95,12 +97,19 @@ class StopperPorts:
 
     TOPICS = ("/stopper/command", "/tunnel/speed_request", "/safety/state", "/diagnostics")
 
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, params: Mapping[str, Any]) -> None:
         self.node = node
         self.pubs: dict[str, Any] = {}
         for topic in self.TOPICS:
             spec = tp.topic_spec(topic)
             self.pubs[topic] = node.create_publisher(spec.typename, topic, spec.qos)
+        self.gate = SubscriberGate(node.name, self.pubs, params["wait_for_subscribers"], node.now_ns(),
+                                   round(params["wait_for_subscribers_s"] * 1e9))
+
+    def periodic_open(self, now: int) -> bool:
+        """Whether the periodic ``/safety/state`` and ``/diagnostics`` may go out (``wait_for_subscribers``;
+        the deploy command and the speed request are never held)."""
+        return self.gate.opened or self.gate.is_open(now)
 
     def subscribe(self, topic: str, cb: Any) -> None:
         spec = tp.topic_spec(topic)
@@ -149,7 +158,7 @@ class StopperNode:
             )
         )
 
-        self.ports = StopperPorts(node)
+        self.ports = StopperPorts(node, params)
         self.counts = {"readings": 0, "invalid": 0, "published": 0}
         # only the monitored sensors are needed (fewer subscriptions, less CPU on a real-time host)
         sensors = (
@@ -211,6 +220,8 @@ class StopperNode:
 
     def _on_timer(self) -> None:
         now = self.node.now_ns()
+        if not self.ports.periodic_open(now):
+            return
         self.loop.begin(now)
         self._publish_state(now)
         self._tick += 1

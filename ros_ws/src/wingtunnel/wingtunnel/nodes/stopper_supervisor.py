@@ -85,7 +85,7 @@ class SupervisorStopperNode:
         self._stopper_position: float | None = None
         self._last_step_ns = -(1 << 62)
 
-        self.ports = StopperPorts(node)
+        self.ports = StopperPorts(node, params)
         for sensor in self.sensors:
             self.ports.subscribe(tp.laser_topic(sensor), self._make_laser_cb(sensor))
         self.ports.subscribe("/tunnel/airspeed", self._on_airspeed)
@@ -252,6 +252,8 @@ class SupervisorStopperNode:
 
     def _on_state_timer(self) -> None:
         now = self.node.now_ns()
+        if not self.ports.periodic_open(now):
+            return
         self.loop.begin(now)
         self._tick += 1
         self._publish_state(now)

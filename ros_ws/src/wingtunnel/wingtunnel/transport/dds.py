@@ -68,7 +68,13 @@ from wingtunnel.transport.cyclone_config import CycloneConfig, default_domain_id
 from wingtunnel.transport.names import dds_service_topics, dds_topic, resolve_name, validate_node_name
 from wingtunnel.transport.params import resolve_parameters
 from wingtunnel.transport.port import RELIABLE_QOS, QoS
-from wingtunnel.transport.timing import PeriodicTimer, apply_reset, first_deadline, timer_period_ns
+from wingtunnel.transport.timing import (
+    DeadlineLoop,
+    PeriodicTimer,
+    apply_reset,
+    first_deadline,
+    timer_period_ns,
+)
 
 __all__ = ["DdsBackend", "DdsNode", "dds_qos"]
 
@@ -410,14 +416,15 @@ class DdsBackend:
         self._attach(self._guard, self._clear_guard)
         self._subs: list[DdsSubscription] = []
         self._raw_readers: list[tuple[Any, Callable[[bytes, Any], None]]] = []
-        self._heap: list[tuple[int, int, DdsTimer]] = []
+        self.spin_margin_ns = int(spin_margin_us * 1000)
+        self._loop = DeadlineLoop(self._wait, self._graph_check, self.spin_margin_ns)
+        self._heap = self._loop.heap
         self._sim_heap: list[tuple[int, int, DdsTimer]] = []
         self._order = itertools.count()
         self._csid = itertools.count(1)
         self.nodes: list[DdsNode] = []
         self._stop = threading.Event()
         self._lock = threading.Lock()
-        self.spin_margin_ns = int(spin_margin_us * 1000)
         self.use_sim_time = use_sim_time
         self._sim_now = 0
         self.remote_graph: dict[bytes, list[NodeEntities]] = {}
@@ -429,7 +436,6 @@ class DdsBackend:
         self._add_raw_reader(self._disc_reader, self._on_discovery)
         # participant liveness: a node process that died (or shut down) leaves the graph
         self._part_reader = BuiltinDataReader(self.participant, BuiltinTopicDcpsParticipant)
-        self._next_graph_check_ns = 0
         self._clock_sub: DdsSubscription | None = None
         self._closed = False
         if use_sim_time:
@@ -511,8 +517,7 @@ class DdsBackend:
             heapq.heappush(self._sim_heap, (due, next(self._order), timer))
         else:
             mono, ros = time.monotonic_ns(), time.time_ns()
-            due = first_deadline(ros, timer.period_ns, first_due_ns) - ros + mono
-            heapq.heappush(self._heap, (due, next(self._order), timer))
+            self._loop.add(timer, first_deadline(ros, timer.period_ns, first_due_ns) - ros + mono)
 
     def _next_csid(self) -> bytes:
         x = next(self._csid)
@@ -594,16 +599,9 @@ class DdsBackend:
         return n
 
     def _graph_check(self, now: int) -> None:
-        self._next_graph_check_ns = now + 50_000_000
+        """The loop's housekeeping: the participant-liveness check every 50 ms."""
+        self._loop.next_housekeeping_ns = now + 50_000_000
         self._check_participants()
-
-    def _dispatch(self) -> int:
-        """Dispatch what the readers hold now (no wait); the participant-liveness check every 50 ms."""
-        n = self._wait(0)
-        now = time.monotonic_ns()
-        if now >= self._next_graph_check_ns:
-            self._graph_check(now)
-        return n
 
     def spin_once(self, timeout_s: float = 0.0) -> None:
         """Wait up to ``timeout_s`` for data, dispatch it and run due timers."""
@@ -624,59 +622,9 @@ class DdsBackend:
         self._spin(time.monotonic_ns() + int(duration_s * 1e9))
 
     def _spin(self, until_mono_ns: int | None, once: bool = False) -> None:
-        heap = self._heap
-        mono = time.monotonic_ns
-        margin = self.spin_margin_ns
-        stop = self._stop
-        ws = self._waitset
         if not once:
-            stop.clear()
-        graph_check = self._graph_check
-        self._dispatch()
-        restarted = apply_reset
-        while not stop.is_set():
-            # data is dispatched by the wait below as it arrives (the WaitSet's read conditions stay
-            # triggered while samples are queued, so a sample arriving during a timer callback ends the
-            # next wait at once): no separate poll of the readers per iteration
-            now = mono()
-            if now >= self._next_graph_check_ns:
-                graph_check(now)
-            # timers on absolute deadlines
-            while heap and heap[0][0] <= now:
-                due, order, timer = heap[0]
-                if timer._cancelled:
-                    heapq.heappop(heap)
-                    continue
-                if timer._restart_at >= 0:
-                    restarted(heap)
-                    continue
-                timer.stats.record(due, now)
-                timer.callback()
-                nxt = due + timer.period_ns
-                end = mono()
-                if nxt <= end:
-                    skipped = (end - nxt) // timer.period_ns + 1
-                    timer.stats.missed += skipped
-                    nxt += skipped * timer.period_ns
-                heapq.heapreplace(heap, (nxt, order, timer))
-                now = end
-            if until_mono_ns is not None and now >= until_mono_ns:
-                break
-            if heap and heap[0][2]._restart_at >= 0:
-                restarted(heap)  # before the wait: a reset timer's old deadline wakes nobody
-                continue
-            deadline = heap[0][0] if heap else now + 100_000_000
-            if until_mono_ns is not None and until_mono_ns < deadline:
-                deadline = until_mono_ns
-            wait = deadline - now - margin
-            if wait > 0 or not margin:
-                self._wait(max(0, wait))  # a timer already due: still one pass over the triggered readers
-            else:
-                while mono() < deadline and not ws.wait(0):
-                    pass
-            if once and mono() >= (until_mono_ns or 0):
-                self._dispatch()
-                break
+            self._stop.clear()
+        self._loop.run(self._stop, until_mono_ns, once)
 
     def drain(self, quiet_s: float = 0.1, max_s: float = 2.0) -> int:
         """Dispatch what is still queued in the readers, until nothing arrived for ``quiet_s`` (at most

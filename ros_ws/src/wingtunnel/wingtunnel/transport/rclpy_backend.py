@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import array
 import importlib
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from functools import cache
@@ -46,7 +47,13 @@ from wingtunnel.transport.params import (
     unflatten,
 )
 from wingtunnel.transport.port import RELIABLE_QOS, QoS
-from wingtunnel.transport.timing import TimerStats, timer_period_ns
+from wingtunnel.transport.timing import (
+    DeadlineLoop,
+    PeriodicTimer,
+    TimerStats,
+    first_deadline,
+    timer_period_ns,
+)
 
 __all__ = ["RclpyBackend", "RclpyNode", "from_ros", "ros_class", "ros_srv_class", "to_ros"]
 
@@ -150,13 +157,14 @@ class RclpyPublisher:
         from wingtunnel.msgs.cdr import encoder
 
         self._pub = pub
+        self._publish_raw = pub.handle.publish_raw  # what Publisher.publish(bytes) calls, minus its checks
         self.topic = topic
         self.typename = typename
         self.published = 0
         self._serialize = encoder(typename)  # the dds backend's CDR encoder: rclpy publishes the bytes as-is
 
     def publish(self, msg: Any) -> None:
-        self._pub.publish(self._serialize(msg))
+        self._publish_raw(self._serialize(msg))
         self.published += 1
 
     def get_subscription_count(self) -> int:
@@ -237,7 +245,7 @@ class RclpyNode:
         self.name = self.ros.get_name()
         self.namespace = self.ros.get_namespace()
         self._backend = backend
-        self._timers: list[RclpyTimer] = []
+        self._timers: list[RclpyTimer | PeriodicTimer] = []
         self.parameters: dict[str, Any] = {}
 
     def create_publisher(self, typename: str, topic: str, qos: QoS = RELIABLE_QOS) -> RclpyPublisher:
@@ -258,12 +266,19 @@ class RclpyNode:
         holder.sub = self.ros.create_subscription(ros_class(typename), topic, _cb, _qos_profile(qos),
                                                   raw=True)
         holder.topic = holder.sub.topic_name
+        self._backend._entities_changed()
         return holder
 
     def create_timer(self, period_s: float, callback: Callable[[], None], *,
-                     first_due_ns: int | None = None) -> RclpyTimer:
-        # rcl timers start at creation: first_due_ns is not applied (best effort, see the port)
-        timer = RclpyTimer(self.ros, timer_period_ns(period_s), callback)
+                     first_due_ns: int | None = None) -> RclpyTimer | PeriodicTimer:
+        period_ns = timer_period_ns(period_s)
+        if self._backend.use_sim_time:
+            # timers on the ROS clock (/clock): rcl timers, spun by the executor; rcl timers start at
+            # creation, so first_due_ns is not applied (best effort, see the port)
+            timer: RclpyTimer | PeriodicTimer = RclpyTimer(self.ros, period_ns, callback)
+        else:
+            timer = PeriodicTimer(period_ns, callback, clock=time.monotonic_ns)
+            self._backend._add_timer(timer, first_due_ns)
         self._timers.append(timer)
         return timer
 
@@ -275,10 +290,14 @@ class RclpyNode:
             out = callback(from_ros(request, req_t), from_ros(response, resp_t))
             return to_ros(out, resp_t) if out is not None else response
 
-        return self.ros.create_service(service_type, name, _cb)
+        srv = self.ros.create_service(service_type, name, _cb)
+        self._backend._entities_changed()
+        return srv
 
     def create_client(self, srv_typename: str, name: str) -> RclpyClient:
-        return RclpyClient(self.ros.create_client(ros_srv_class(srv_typename), name), srv_typename)
+        client = RclpyClient(self.ros.create_client(ros_srv_class(srv_typename), name), srv_typename)
+        self._backend._entities_changed()
+        return client
 
     def now_ns(self) -> int:
         return int(self.ros.get_clock().now().nanoseconds)
@@ -318,10 +337,23 @@ class RclpyNode:
     def destroy_node(self) -> None:
         self._backend._executor.remove_node(self.ros)
         self.ros.destroy_node()
+        self._backend._entities_changed()
 
 
 class RclpyBackend:
-    """A private rclpy context + single-threaded executor (implements the port's Backend).
+    """A private rclpy context spun by the wall-clock backends' one scheduler (implements the port's Backend).
+
+    Without ``use_sim_time`` the backend does not spin rclpy's executor per message: timers are
+    :class:`~wingtunnel.transport.timing.PeriodicTimer` on the
+    :class:`~wingtunnel.transport.timing.DeadlineLoop` the dds backend runs (absolute deadlines,
+    ``first_due_ns`` applied), and between deadlines one rcl wait set (built once per change of the node
+    graph: every topic subscription, service and client, and a guard condition for :meth:`stop`) is waited
+    on; the topic subscriptions that are ready are drained with raw takes (``take_message(..., raw=True)``)
+    into their callbacks. Services, clients, their futures and rclpy's own waitables are left to a
+    ``SingleThreadedExecutor``, spun without waiting when a service or client is ready and every 50 ms.
+    rclpy's executor rebuilds its wait set from every entity of every node on each ``spin_once``, which at
+    the plant's 1 kHz (five publishers, a command subscription) and the stopper's ~2.7k messages/s was the
+    loop's bound. With ``use_sim_time`` (timers on ``/clock``) the executor spins as before.
 
     Parameters
     ----------
@@ -340,6 +372,7 @@ class RclpyBackend:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.impl.implementation_singleton import rclpy_implementation
         from rclpy.signals import SignalHandlerOptions
 
         self.context = Context()
@@ -347,15 +380,24 @@ class RclpyBackend:
         rclpy.init(args=list(args) if args is not None else None, context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         self._executor = SingleThreadedExecutor(context=self.context)
+        self._rclpy = rclpy_implementation
         self.use_sim_time = use_sim_time
         self.nodes: list[RclpyNode] = []
-        self._stop = False
+        self._stop = threading.Event()
+        self._guard = rclpy_implementation.GuardCondition(self.context.handle)
+        self._loop = DeadlineLoop(self._wait, self._housekeeping)
+        self._wait_set: Any = None
+        self._subs: list[tuple[Any, Any, bool, Callable[[Any], None]]] = []  # (handle, type, raw, callback)
+        self._by_pointer: dict[int, tuple[Any, Any, bool, Callable[[Any], None]]] = {}
+        self._srv_handles: list[Any] = []
+        self._cli_handles: list[Any] = []
 
     def create_node(self, name: str, namespace: str = "/",
                     parameters: Mapping[str, Any] | None = None) -> RclpyNode:
         node = RclpyNode(self, name, namespace, parameters)
         self._executor.add_node(node.ros)
         self.nodes.append(node)
+        self._entities_changed()
         return node
 
     def now_ns(self) -> int:
@@ -363,31 +405,106 @@ class RclpyBackend:
             return self.nodes[0].now_ns()
         return time.time_ns()
 
+    # --- the fast loop ------------------------------------------------------------------------------
+    def _entities_changed(self) -> None:
+        self._wait_set = None  # rebuilt by the next wait
+
+    def _build_wait_set(self) -> Any:
+        subs: list[tuple[Any, Any, bool, Callable[[Any], None]]] = []
+        srvs: list[Any] = []
+        clis: list[Any] = []
+        for node in self.nodes:
+            # ours are raw (bytes to our decoder); any other keeps its own setting
+            subs.extend((s.handle, s.msg_type, s.raw, s.callback) for s in node.ros.subscriptions)
+            srvs.extend(s.handle for s in node.ros.services)
+            clis.extend(c.handle for c in node.ros.clients)
+        self._subs, self._srv_handles, self._cli_handles = subs, srvs, clis
+        self._by_pointer = {h.pointer: (h, t, raw, cb) for h, t, raw, cb in subs}
+        self._wait_set = self._rclpy.WaitSet(len(subs), 1, 0, len(clis), len(srvs), 0, self.context.handle)
+        return self._wait_set
+
+    def _wait(self, timeout_ns: int) -> int:
+        """One rcl wait of up to ``timeout_ns``; drain the topic subscriptions that are ready (raw takes into
+        their callbacks) and hand ready services and clients to the executor. Returns the samples taken."""
+        ws = self._wait_set if self._wait_set is not None else self._build_wait_set()
+        ws.clear_entities()
+        for h, _t, _raw, _cb in self._subs:
+            ws.add_subscription(h)
+        for h in self._srv_handles:
+            ws.add_service(h)
+        for h in self._cli_handles:
+            ws.add_client(h)
+        ws.add_guard_condition(self._guard)
+        ws.wait(timeout_ns)
+        n = 0
+        by_pointer = self._by_pointer
+        for ptr in ws.get_ready_entities("subscription"):
+            h, msg_type, raw, callback = by_pointer[ptr]
+            while (taken := h.take_message(msg_type, raw)) is not None:
+                callback(taken[0])
+                n += 1
+        if (self._srv_handles and ws.get_ready_entities("service")) or (
+                self._cli_handles and ws.get_ready_entities("client")):
+            self._spin_executor()
+        return n
+
+    def _spin_executor(self) -> None:
+        """Let rclpy's executor serve what is ready: a request or response, then the future's callbacks."""
+        for _ in range(4):
+            self._executor.spin_once(timeout_sec=0)
+
+    def _housekeeping(self, now: int) -> None:
+        self._loop.next_housekeeping_ns = now + 50_000_000
+        if not self.context.ok():
+            self._stop.set()
+            return
+        self._executor.spin_once(timeout_sec=0)  # anything not in the wait set (waitables, tasks)
+
+    def _add_timer(self, timer: PeriodicTimer, first_due_ns: int | None) -> None:
+        mono, ros = time.monotonic_ns(), self.now_ns()
+        self._loop.add(timer, first_deadline(ros, timer.period_ns, first_due_ns) - ros + mono)
+
+    def _run(self, until_mono_ns: int | None) -> None:
+        self._stop.clear()
+        if self.use_sim_time:
+            while not self._stop.is_set() and self.context.ok() and (
+                    until_mono_ns is None or time.monotonic_ns() < until_mono_ns):
+                left = 0.05 if until_mono_ns is None else (until_mono_ns - time.monotonic_ns()) / 1e9
+                self._executor.spin_once(timeout_sec=min(0.05, max(0.0, left)))
+        else:
+            self._loop.run(self._stop, until_mono_ns)
+
     def spin(self, until_ns: int | None = None) -> None:
         """Spin until the node clock reaches ``until_ns`` (``None``: until :meth:`stop` or shutdown)."""
-        self._stop = False
-        while not self._stop and self.context.ok():
-            if until_ns is not None and self.now_ns() >= until_ns:
-                break
-            self._executor.spin_once(timeout_sec=0.05)
+        if until_ns is None:
+            self._run(None)
+        elif self.use_sim_time:
+            self._stop.clear()
+            while not self._stop.is_set() and self.context.ok() and self.now_ns() < until_ns:
+                self._executor.spin_once(timeout_sec=0.05)
+        else:
+            self._run(time.monotonic_ns() + max(0, until_ns - self.now_ns()))
 
     def spin_for(self, duration_s: float) -> None:
-        end = time.monotonic() + duration_s
-        self._stop = False
-        while not self._stop and self.context.ok() and time.monotonic() < end:
-            self._executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
+        self._run(time.monotonic_ns() + int(duration_s * 1e9))
 
     def stop(self) -> None:
-        self._stop = True
+        """Make :meth:`spin` return (thread- and signal-safe)."""
+        self._stop.set()
+        try:
+            self._guard.trigger_guard_condition()
+        except Exception:  # pragma: no cover - context already shut down
+            pass
 
     def shutdown(self) -> None:
-        self._stop = True
+        self._stop.set()
         for node in self.nodes:
             try:
                 node.destroy_node()
             except Exception:  # pragma: no cover - already destroyed
                 pass
         self.nodes.clear()
+        self._wait_set = None
         self._executor.shutdown()
         self.context.try_shutdown()
 

@@ -10,12 +10,14 @@ is in the future again, as ros2_control counts overruns). Lateness samples live 
 from __future__ import annotations
 
 import heapq
+import itertools
+import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["PeriodicTimer", "TimerStats", "apply_reset", "first_deadline", "timer_period_ns"]
+__all__ = ["DeadlineLoop", "PeriodicTimer", "TimerStats", "apply_reset", "first_deadline", "timer_period_ns"]
 
 
 def first_deadline(now_ns: int, period_ns: int, first_due_ns: int | None) -> int:
@@ -43,6 +45,93 @@ def apply_reset(heap: list[tuple[int, int, Any]]) -> None:
     due = timer._restart_at + timer.period_ns
     timer._restart_at = -1
     heapq.heapreplace(heap, (due, order, timer))
+
+
+class _StopFlag(Protocol):
+    def is_set(self) -> bool: ...
+
+
+class DeadlineLoop:
+    """The wall-clock scheduler of the dds and rclpy backends: timers on absolute deadlines of the monotonic
+    clock (``next += period``; a callback finishing after its next deadline counts the skipped deadlines as
+    misses), and between deadlines a wait on the backend's transport that dispatches what arrives.
+
+    Parameters
+    ----------
+    wait
+        ``wait(timeout_ns) -> int``: wait up to ``timeout_ns`` for data, dispatch what arrived, return how
+        many samples (the backend's WaitSet; must return early when its stop condition is triggered).
+    housekeeping
+        ``housekeeping(now_ns)``, run when ``now >= next_housekeeping_ns``; it sets the next instant.
+    margin_ns
+        Wake this long before a deadline and poll the rest (lower jitter, more CPU); 0 = off.
+    """
+
+    __slots__ = ("_order", "heap", "housekeeping", "margin_ns", "next_housekeeping_ns", "wait")
+
+    def __init__(self, wait: Callable[[int], int], housekeeping: Callable[[int], None],
+                 margin_ns: int = 0) -> None:
+        self.wait = wait
+        self.housekeeping = housekeeping
+        self.margin_ns = margin_ns
+        self.next_housekeeping_ns = 0
+        self.heap: list[tuple[int, int, Any]] = []
+        self._order = itertools.count()
+
+    def add(self, timer: PeriodicTimer, due_mono_ns: int) -> None:
+        """Schedule ``timer`` with its first deadline at ``due_mono_ns`` (monotonic clock)."""
+        heapq.heappush(self.heap, (due_mono_ns, next(self._order), timer))
+
+    def run(self, stop: _StopFlag, until_mono_ns: int | None = None, once: bool = False) -> None:
+        """Run timers and dispatch data until ``stop`` is set or the monotonic clock reaches
+        ``until_mono_ns``; ``once``: return after the first wait that reaches it."""
+        heap = self.heap
+        mono = time.monotonic_ns
+        margin = self.margin_ns
+        wait = self.wait
+        wait(0)
+        while not stop.is_set():
+            # data is dispatched by the wait below as it arrives (a transport's read conditions stay
+            # triggered while samples are queued, so a sample arriving during a timer callback ends the
+            # next wait at once): no separate poll of the readers per iteration
+            now = mono()
+            if now >= self.next_housekeeping_ns:
+                self.housekeeping(now)
+            while heap and heap[0][0] <= now:
+                due, order, timer = heap[0]
+                if timer._cancelled:
+                    heapq.heappop(heap)
+                    continue
+                if timer._restart_at >= 0:
+                    apply_reset(heap)
+                    continue
+                timer.stats.record(due, now)
+                timer.callback()
+                nxt = due + timer.period_ns
+                end = mono()
+                if nxt <= end:
+                    skipped = (end - nxt) // timer.period_ns + 1
+                    timer.stats.missed += skipped
+                    nxt += skipped * timer.period_ns
+                heapq.heapreplace(heap, (nxt, order, timer))
+                now = end
+            if until_mono_ns is not None and now >= until_mono_ns:
+                break
+            if heap and heap[0][2]._restart_at >= 0:
+                apply_reset(heap)  # before the wait: a reset timer's old deadline wakes nobody
+                continue
+            deadline = heap[0][0] if heap else now + 100_000_000
+            if until_mono_ns is not None and until_mono_ns < deadline:
+                deadline = until_mono_ns
+            left = deadline - now - margin
+            if left > 0 or not margin:
+                wait(max(0, left))  # a timer already due: still one pass over what is ready
+            else:
+                while mono() < deadline and not stop.is_set():
+                    wait(0)  # poll to the deadline, dispatching what arrives meanwhile
+            if once and mono() >= (until_mono_ns or 0):
+                wait(0)
+                break
 
 
 class PeriodicTimer:
