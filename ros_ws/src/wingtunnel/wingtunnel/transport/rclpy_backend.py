@@ -245,6 +245,7 @@ class RclpyNode:
         self.name = self.ros.get_name()
         self.namespace = self.ros.get_namespace()
         self._backend = backend
+        self._system_clock = not backend.use_sim_time
         self._timers: list[RclpyTimer | PeriodicTimer] = []
         self.parameters: dict[str, Any] = {}
 
@@ -300,6 +301,10 @@ class RclpyNode:
         return client
 
     def now_ns(self) -> int:
+        """ROS time: the system clock (``time.time_ns``, what rclpy's ROS clock reads without
+        ``use_sim_time``, at a seventh of ``get_clock().now()``'s 7 µs), or the node's clock on ``/clock``."""
+        if self._system_clock:
+            return time.time_ns()
         return int(self.ros.get_clock().now().nanoseconds)
 
     def declare_parameters(self, schema: Sequence[Field], values: Mapping[str, Any] | None = None
@@ -497,7 +502,22 @@ class RclpyBackend:
             pass
 
     def shutdown(self) -> None:
+        """Stop spinning; every sample written reaches every matched reliable reader before the writers go
+        (at most 1 s in all, as on dds: a recorder lost the plant's last ~70 ms of lasers); then destroy the
+        nodes and the context."""
+        from rclpy.duration import Duration
+
         self._stop.set()
+        t_end = time.monotonic_ns() + 1_000_000_000
+        for node in self.nodes:
+            for pub in node.ros.publishers:
+                left = t_end - time.monotonic_ns()
+                if left <= 0:
+                    break
+                try:
+                    pub.wait_for_all_acked(Duration(nanoseconds=left))
+                except Exception:  # pragma: no cover - a publisher already gone
+                    pass
         for node in self.nodes:
             try:
                 node.destroy_node()

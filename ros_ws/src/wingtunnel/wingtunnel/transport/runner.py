@@ -117,10 +117,11 @@ def run_node(node: str | ModuleType, backend: str = "dds", parameters: Mapping[s
     control period; re-enabled on exit).
     """
     from wingtunnel.nodes.lifeline import die_with_parent
-    from wingtunnel.nodes.realtime import lock_current_memory, make_realtime
+    from wingtunnel.nodes.realtime import lock_current_memory, make_realtime, minimal_timer_slack
     from wingtunnel.transport import create_backend
 
     die_with_parent()  # started by a session: stop (SIGTERM, a clean stop) when the session process dies
+    minimal_timer_slack()  # before the backend starts its threads, which inherit it
     rt = make_realtime(realtime_priority)
     be = create_backend(backend, **dict(backend_options or {}))
     previous = {}
