@@ -9,6 +9,7 @@ busy machine; docs/ros2.md). Runs where rclpy imports; skipped elsewhere (CI).
 from __future__ import annotations
 
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -82,3 +83,36 @@ def test_mixed_backends_stopper_deploys_on_flutter(plant_backend: str, tmp_path:
     # stopper -> plant across backends: the mass moved to deployed and the tunnel was asked to slow down
     assert p_sum["stopper_position"] == 1.0 and p_sum["speed_requests"] >= 1
     assert p_sum["max_tip_displacement_m"] < 0.04  # deployed before the oscillation reached the limit
+
+
+def _figures(s: dict[str, Any]) -> dict[str, Any]:
+    sup = s["suppression"]
+    return {"deployed": s["stopper_deployed"], "cause": s["stopper_cause"],
+            "tip_rms_m": sup["tip_rms_m"], "mode1_rms": sup["mode1_rms"], "tolerance_db": sup["tolerance_db"],
+            "backends": {n: s["nodes"][n]["backend"] for n in ("plant_sim", "controller", "stopper")}}
+
+
+@pytest.mark.parametrize("plant_backend", ["dds", "rclpy"])
+def test_mixed_default_session_keeps_the_decisions_and_closed_loop_figures(plant_backend: str,
+                                                                          domain_id: int) -> None:
+    """The default session (LQG at 57 m/s, above open-loop flutter, bag on) with the plant on one backend and
+    the controller and stopper on the other (``dds.<node>_backend``): the same safety decision as the
+    single-backend session (no deploy, no trigger) and the same closed-loop figures, i.e. the measured tip
+    and mode-1 RMS within the derived 3-sigma tolerance of the design's prediction, as on dds. The loop
+    timing figures (latency, jitter) are the transports' own and are not compared."""
+    from wingtunnel.config.session import load_session
+    from wingtunnel.nodes.session_run import run_session
+
+    other = "rclpy" if plant_backend == "dds" else "dds"
+    cfg = load_session(None, {"backend": plant_backend, "bag": {"enabled": False},
+                              "dds": {"domain_id": domain_id, "controller_backend": other,
+                                      "stopper_backend": other}})
+    s = run_session(cfg, plant_backend)
+    f = _figures(s)
+    assert f["backends"] == {"plant_sim": plant_backend, "controller": other, "stopper": other}
+    assert not f["deployed"] and s["nodes"]["stopper"]["events"] == [], s["nodes"]["stopper"]["events"][:3]
+    assert s["max_tip_displacement_m"] < 0.04
+    for key, tol_key in (("tip_rms_m", "tip"), ("mode1_rms", "mode1")):
+        m, tol = f[key], f["tolerance_db"][tol_key]
+        err_db = 20 * math.log10(m["measured"] / m["predicted_closed_loop"])
+        assert abs(err_db) <= tol, (key, m, tol)

@@ -36,6 +36,7 @@ def test_builtin_default_session_is_valid() -> None:
         ),
         ("plant: {dt_ns: 300000}\n", "session.plant.sensor_period_ns"),
         ("backend: zmq\n", "session.backend"),
+        ("dds: {controller_backend: inproc}\n", "session.dds.controller_backend"),
         ("durration_s: 3\n", "session.durration_s"),
     ],
 )
@@ -62,3 +63,12 @@ def test_cli_prints_one_line_without_traceback(tmp_path: Path, capsys: pytest.Ca
     assert "no such configuration file" in capsys.readouterr().err
     assert main(["session", "--ramp-m-s", "10-20", "--backend", "inproc"]) == 2
     assert "--ramp-m-s" in capsys.readouterr().err
+
+
+def test_a_nodes_own_backend_on_an_inproc_session_is_a_one_line_error(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "s.yaml"
+    f.write_text("dds: {stopper_backend: dds}\n")
+    assert main(["session", str(f), "--backend", "inproc"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "session.dds.stopper_backend" in err and "inproc" in err and "\n" not in err

@@ -97,6 +97,9 @@ DDS_FIELDS: tuple[Field, ...] = (
     Field("domain_id", int, None, ge=0, le=232, nullable=True, doc="ROS_DOMAIN_ID (null: a free one)"),
     Field("start_timeout_s", float, 30.0, gt=0, le=600, doc="wait for all nodes to come up"),
     Field("realtime_priority", int, 20, ge=0, le=99, doc="SCHED_FIFO priority of the processes (0: off)"),
+    *(Field(f"{node}_backend", str, "", choices=("", "dds", "rclpy"),
+            doc=f"the {node} process's own backend in a mixed session ('' = the session's backend)")
+      for node in ("plant_sim", "controller", "stopper")),
     Field(
         "controller_phase_offset_s",
         float,

@@ -217,13 +217,18 @@ def run_session(
     node_command: Callable[..., list[str]] | None = None,
 ) -> dict[str, Any]:
     """Run the validated session ``cfg`` on ``backend`` ("inproc", "dds", "rclpy"); return the summary."""
-    if backend == "rclpy":
-        from wingtunnel.transport import rclpy_available
+    mixed = {f"dds.{n}_backend": cfg["dds"][f"{n}_backend"] for n in ("plant_sim", "controller", "stopper")
+             if cfg["dds"][f"{n}_backend"]}
+    if mixed and backend == "inproc":
+        key = next(iter(mixed))
+        raise ConfigError(f"session.{key}: a node's own backend needs a dds or rclpy session, not inproc")
+    for key, value in [("backend", backend), *mixed.items()]:
+        if value == "rclpy":
+            from wingtunnel.transport import rclpy_available
 
-        if not rclpy_available():
-            raise ConfigError(
-                "session.backend: rclpy does not import here (source a ROS 2 Jazzy setup); use dds or inproc"
-            )
+            if not rclpy_available():
+                raise ConfigError(f"session.{key}: rclpy does not import here (source a ROS 2 Jazzy setup); "
+                                  "use dds or inproc")
     sensors = model_sensor_names(cfg)
     params = node_parameters(cfg, sensors)
     params["controller"]["sensors"] = [] if params["controller"]["compensator"] != "lqg" else sensors
@@ -475,7 +480,8 @@ def _run_processes(
             for name in order:
                 pf = tmpd / f"{name}.params.json"
                 procs[name] = subprocess.Popen(
-                    command(name, backend, pf, tmpd / f"{name}.summary.json", rt_prio),
+                    command(name, cfg["dds"][f"{name}_backend"] or backend, pf, tmpd / f"{name}.summary.json",
+                            rt_prio),
                     env=env,
                     stdout=subprocess.DEVNULL,
                     stderr=(tmpd / f"{name}.log").open("wb"),
