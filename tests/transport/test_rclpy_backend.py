@@ -204,3 +204,40 @@ def test_dds_client_calls_rclpy_service(ros_env: dict[str, str], peer_env: dict[
         be.shutdown()
         server.terminate()
         assert finish(server)["backend"] == "rclpy"
+
+
+def test_node_log_reaches_rosout_with_level_and_our_call_site(ros_env: dict[str, str],
+                                                               domain_id: int) -> None:
+    """``RclpyNode.log`` goes through rcutils (as rclpy's logger does) without rclpy's caller inspection:
+    every level arrives on ``/rosout`` with the node's logger name, the text and the caller's function."""
+    from rcl_interfaces.msg import Log
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from wingtunnel.transport.rclpy_backend import RclpyBackend
+
+    be = RclpyBackend(domain_id=domain_id)
+    try:
+        node = be.create_node("logger_probe")
+        got: list[Any] = []
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.ros.create_subscription(Log, "/rosout", got.append, qos)
+        be._entities_changed()
+        be.spin_for(0.5)
+
+        def caller() -> None:
+            node.log("info", "probe info")
+            node.log("warn", "probe warn")
+            node.log("error", "probe error")
+            node.log("debug", "probe debug")  # below the default level: not logged
+
+        caller()
+        end = time.monotonic() + 5.0
+        while time.monotonic() < end and len([m for m in got if m.msg.startswith("probe")]) < 3:
+            be.spin_for(0.1)
+    finally:
+        be.shutdown()
+    ours = [(m.level, m.msg, m.function) for m in got
+            if m.name == "logger_probe" and m.msg.startswith("probe")]
+    assert ours == [(Log.INFO, "probe info", "caller"), (Log.WARN, "probe warn", "caller"),
+                    (Log.ERROR, "probe error", "caller")]

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import array
 import importlib
+import sys
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -328,16 +329,22 @@ class RclpyNode:
         return dict(self.parameters)
 
     def log(self, level: Literal["debug", "info", "warn", "error"], text: str) -> None:
+        """Log through rcutils (console, log file and ``/rosout``, as every rclpy log call), without rclpy's
+        ``RcutilsLogger.log`` front: it identifies the caller with ``inspect.getframeinfo``, which reads the
+        caller's source lines (30 ms at the first call, 0.7 ms every call after: the plant's "simulation
+        started" and the controller's first-samples warning stalled both loops for ~80 ms at the start,
+        and a stopper deployed on sensor_timeout); this call costs 0.02-0.09 ms."""
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        from rclpy.logging import LoggingSeverity
+
+        severity = {"debug": LoggingSeverity.DEBUG, "info": LoggingSeverity.INFO,
+                    "warn": LoggingSeverity.WARN, "error": LoggingSeverity.ERROR}[level]
         logger = self.ros.get_logger()
-        # one call site per severity: rclpy refuses a call site whose severity changes between calls
-        if level == "debug":
-            logger.debug(text)
-        elif level == "info":
-            logger.info(text)
-        elif level == "warn":
-            logger.warning(text)
-        else:
-            logger.error(text)
+        if not logger.is_enabled_for(severity):
+            return
+        frame = sys._getframe(1)
+        _rclpy.rclpy_logging_rcutils_log(severity, logger.name, text, frame.f_code.co_name,
+                                         frame.f_code.co_filename, frame.f_lineno)
 
     def destroy_node(self) -> None:
         self._backend._executor.remove_node(self.ros)
