@@ -98,6 +98,8 @@ class SupervisorStopperNode:
         self.readings = 0
         self.steps = 0
         self._last_stamp_ns: int | None = None
+        self._first_stamp_ns: int | None = None
+        self._run_started = False
         self.deploy_stamp_ns: int | None = None
         self.deploy_t_ns: int | None = None
         self.ports.start(self._on_trigger, self._on_reset)
@@ -134,6 +136,8 @@ class SupervisorStopperNode:
             t_s[i] = stamp * 1e-9
             if stamp > (self._last_stamp_ns or 0):
                 self._last_stamp_ns = stamp
+                if self._first_stamp_ns is None:
+                    self._first_stamp_ns = stamp
             present[i] = True
             self._n_present += 1
             if self._n_present == n:
@@ -143,6 +147,14 @@ class SupervisorStopperNode:
 
     def _on_airspeed(self, msg: Any) -> None:
         v = float(msg.twist.linear.x)
+        if not self._run_started:
+            # the plant publishes the airspeed only once its simulation runs: laser samples stamped before
+            # the first airspeed are the frozen readings of its hold at t = 0 (no motion yet)
+            self._run_started = True
+            st = msg.header.stamp
+            if self._first_stamp_ns is not None and self._first_stamp_ns < int(st.sec) * 1_000_000_000 + int(
+                    st.nanosec):
+                self.sup.restart_monitoring()
         if math.isfinite(v):
             self._airspeed = v
 

@@ -171,6 +171,17 @@ class Supervisor:
             return t0 is not None and t_ns - t0 <= self._controller_grace_ns
         return cw.fresh(t_ns) and self.controller_on is not False and self.controller_healthy is not False
 
+    def restart_monitoring(self) -> None:
+        """The wing's motion starts now: restart the growth estimators and their baselines.
+
+        For a plant that held its simulation at t = 0 before the run (a wall-clock session waits for the
+        controller's first command, seconds with its design) and published its frozen readings meanwhile:
+        those readings are no motion, and a baseline of seconds of them makes the response building up from
+        rest look like growth (windowed RMS over a near-zero baseline). Measured: a 3 s hold before the
+        default session's first 4 s (inproc, seeds 1-6, stopper fed offline) deployed on growth 0.2-0.4 s
+        into the run in 3 of 6; without the hold in none."""
+        self.growth.restart()
+
     def holding_causes(self) -> list[str]:
         """Trigger conditions true right now (a reset is refused while this is not empty)."""
         out = []

@@ -151,6 +151,16 @@ class GrowthTrigger:
         self.fired = False
         self.sensor = None
 
+    def restart(self) -> None:
+        """Forget everything seen so far, estimators and baselines included (:meth:`reset` and every
+        monitor's ``reset``; the next evaluation is scheduled afresh)."""
+        self.reset()
+        self._joint = False
+        self._cond = [False] * len(self._cond)
+        self._next_eval_ns = None
+        for mon in self.monitors:
+            mon.reset()
+
     @property
     def holding(self) -> bool:
         return self.enabled and self._joint
