@@ -167,6 +167,12 @@ class DdsPublisher:
         """Number of matched DDS readers."""
         return len(self.writer.get_matched_subscriptions())
 
+    def all_acked(self) -> bool:
+        """Whether every matched reliable reader has acknowledged everything written (does not wait)."""
+        # the C call itself: cyclonedds-python's wait_for_acks raises AttributeError on a timeout (11.0.1: it
+        # names Exception.DDS_RETCODE_TIMEOUT); 0 is DDS_RETCODE_OK, a timeout is DDS_RETCODE_TIMEOUT
+        return bool(self.writer._wait_for_acks(self._ref, 0) == 0)
+
 
 class DdsSubscription:
     """Reader of one ROS topic; ``count`` received, ``last_source_timestamp_ns`` of the latest sample."""

@@ -171,6 +171,12 @@ class RclpyPublisher:
     def get_subscription_count(self) -> int:
         return int(self._pub.get_subscription_count())
 
+    def all_acked(self) -> bool:
+        """Whether every matched reliable reader has acknowledged everything published (does not wait)."""
+        from rclpy.duration import Duration
+
+        return bool(self._pub.wait_for_all_acked(Duration(nanoseconds=0)))
+
 
 class RclpySubscription:
     def __init__(self, topic: str, typename: str) -> None:
