@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 import toy
@@ -14,6 +15,7 @@ from sessions import toy_session
 
 from wingtunnel.msgs.typestore import msg_class
 from wingtunnel.nodes import controller, plant_sim, stopper
+from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.session_run import run_session
 from wingtunnel.transport.inproc import InprocBackend
 
@@ -162,3 +164,29 @@ def test_a_command_gap_still_open_at_the_end_of_the_run_is_reported() -> None:
     s = plant.summary()
     assert plant.finished and s["command_dropouts"] == 1
     assert s["command_gap_max_ms"] == pytest.approx(1500.0, abs=5.0)
+
+
+def test_a_first_command_before_the_subscribers_matched_does_not_start_the_run() -> None:
+    """The plant starts its simulation on the first command, but not before every subscriber of its topics
+    has matched (``wait_for_subscribers``): a command that came first started the run without a late
+    recorder, which lost the first 68 laser samples (a fresh-clone CI run and the Jazzy matrix)."""
+    be = InprocBackend()
+    cfg = toy_session(V_TEST, duration_s=2.0, controller=False)
+    from wingtunnel.config.session import node_parameters
+    from wingtunnel.msgs import topics as tp
+
+    params = node_parameters(cfg)["plant_sim"]
+    params.update(wait_for_command_s=5.0, wait_for_subscribers={tp.laser_topic("tip_le"): 1})
+    node = be.create_node(plant_sim.NODE_NAME, parameters=params)
+    plant = plant_sim.setup(node, node.declare_parameters(plant_sim.PARAMETERS))
+    cmd = be.create_node("controller").create_publisher("sensor_msgs/msg/JointState", "/wing/command")
+    cmd.publish(mk.joint_state(0, ("piezo_inboard",), (0.0,)))  # the first command, before any subscriber
+    be.spin(300_000_000)
+    assert plant.t_start_ns is None and plant.counts["commands"] == 1  # still holding
+    got: list[Any] = []
+    late = be.create_node("recorder")  # the late subscriber
+    spec = tp.topic_spec(tp.laser_topic("tip_le"))
+    late.create_subscription(spec.typename, spec.name, got.append, spec.qos)
+    be.spin(600_000_000)
+    assert plant.t_start_ns is not None and plant.t_start_ns >= 300_000_000
+    assert len(got) == plant._laser_pubs[0].published > 0  # the late subscriber has every sample

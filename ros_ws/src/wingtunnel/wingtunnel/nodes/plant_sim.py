@@ -428,11 +428,17 @@ class PlantSimNode:
         now = node.now_ns()
         self.timer_stats.begin(now)
         s = self.sim
+        may_publish = True
         if self.t_start_ns is None:
             waited = now - self.t_created_ns
+            may_publish = self._gate.is_open(now)  # its probe round, or open for good
             if self.p["wait_for_command_s"] == 0:
                 self.t_start_ns = self.t_created_ns  # lockstep: simulated time starts with the node
-            elif self._last_cmd_ns is not None or waited >= self.p["wait_for_command_s"] * 1e9:
+            elif self._gate.opened and (self._last_cmd_ns is not None
+                                        or waited >= self.p["wait_for_command_s"] * 1e9):
+                # not before the gate is open for good: a first command that arrived before every
+                # subscriber of the plant's topics had matched started the run without them (a recorder
+                # 70 ms late lost the first 68 laser samples)
                 # simulated time starts at this tick's deadline, not at the (late) instant it ran: the sample
                 # instants t0 + k T then fall on the timer's deadlines, and each sample goes out in the tick
                 # of its own instant instead of up to a period after it
@@ -441,7 +447,7 @@ class PlantSimNode:
                 node.log("info", "simulation started" + ("" if self._last_cmd_ns else " (no command yet)"))
         t0 = self.t_start_ns
         n_pub = 0
-        if t0 is None and not self._gate.is_open(now):
+        if t0 is None and not may_publish:
             pass  # holding, publishing nothing until every subscriber has matched (wait_for_subscribers)
         elif t0 is None:
             # holding at t = 0: the frozen readings, stamped now (the controller's first command needs them)
