@@ -71,8 +71,8 @@ from wingtunnel.transport.port import RELIABLE_QOS, QoS
 from wingtunnel.transport.timing import (
     DeadlineLoop,
     PeriodicTimer,
-    apply_reset,
     first_deadline,
+    next_due,
     timer_period_ns,
 )
 
@@ -556,14 +556,8 @@ class DdsBackend:
             heapq.heapify(self._sim_heap)
         self._sim_now = now
         heap = self._sim_heap
-        while heap and heap[0][0] <= now:
-            due, order, timer = heap[0]
-            if timer._cancelled:
-                heapq.heappop(heap)
-                continue
-            if timer._restart_at >= 0:
-                apply_reset(heap)
-                continue
+        while (top := next_due(heap, now)) is not None:
+            due, order, timer = top
             heapq.heapreplace(heap, (due + timer.period_ns, order, timer))
             timer.stats.record(due, now)
             timer.callback()

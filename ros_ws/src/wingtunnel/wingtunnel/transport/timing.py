@@ -17,7 +17,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["DeadlineLoop", "PeriodicTimer", "TimerStats", "apply_reset", "first_deadline", "timer_period_ns"]
+__all__ = ["DeadlineLoop", "PeriodicTimer", "TimerStats", "apply_reset", "first_deadline", "next_due",
+           "timer_period_ns"]
 
 
 def first_deadline(now_ns: int, period_ns: int, first_due_ns: int | None) -> int:
@@ -45,6 +46,20 @@ def apply_reset(heap: list[tuple[int, int, Any]]) -> None:
     due = timer._restart_at + timer.period_ns
     timer._restart_at = -1
     heapq.heapreplace(heap, (due, order, timer))
+
+
+def next_due(heap: list[tuple[int, int, Any]], now: int) -> tuple[int, int, Any] | None:
+    """The ``(deadline, order, timer)`` on top of a scheduler's ``heap`` if it is due at ``now`` (cancelled
+    timers dropped, reset ones rescheduled on the way), else ``None``. The caller runs it and reschedules."""
+    while heap and heap[0][0] <= now:
+        timer = heap[0][2]
+        if timer._cancelled:
+            heapq.heappop(heap)
+        elif timer._restart_at >= 0:
+            apply_reset(heap)
+        else:
+            return heap[0]
+    return None
 
 
 class _StopFlag(Protocol):
@@ -97,14 +112,8 @@ class DeadlineLoop:
             now = mono()
             if now >= self.next_housekeeping_ns:
                 self.housekeeping(now)
-            while heap and heap[0][0] <= now:
-                due, order, timer = heap[0]
-                if timer._cancelled:
-                    heapq.heappop(heap)
-                    continue
-                if timer._restart_at >= 0:
-                    apply_reset(heap)
-                    continue
+            while (top := next_due(heap, now)) is not None:
+                due, order, timer = top
                 timer.stats.record(due, now)
                 timer.callback()
                 nxt = due + timer.period_ns
