@@ -55,12 +55,21 @@ def test_quick_json_contract(quick_result: dict) -> None:
         for f in fields:
             assert _number(r[key][f]), (key, f, r[key].get(f))
     assert _number(r["sweep_400_s"]) and r["sweep_400_s"] > 0
-    assert set(r["dds_loop"]) == {"500", "1000"}
+    assert set(r["dds_loop"]) == {"500", "1000", "500_foxglove"}
+    fg = r["dds_loop"]["500_foxglove"]
+    # the live-view run: the bridge's CPU is counted; a client got tip laser samples, checked against the bag
+    assert set(fg["cpu_fraction"]) == {*NODES, "recorder", "foxglove_bridge"}
+    assert set(fg["foxglove_client"]["topics"]) == {"/wing/laser/tip_le", "/wing/laser/tip_te"}
+    assert fg["foxglove_client"]["error"] is None
+    assert fg["foxglove_received"] > 0 and fg["foxglove_missing"] >= 0
+    assert fg["cpu_floor_fraction"] == r["dds_loop"]["500"]["cpu_floor_fraction"]  # the same session's floors
     for rate, loop in r["dds_loop"].items():
         for f in LOOP_KEYS:
             assert _number(loop[f]), (rate, f)
         assert 0.0 <= loop["deadline_miss_fraction"] <= 1.0
         assert loop["periods"] > 0  # the controller loop really ran
+        if rate == "500_foxglove":
+            continue
         # issue 13: each process's CPU beside its DDS floor (same keys), the recorder included
         assert not loop["floor_failures"], loop["floor_failures"]
         assert set(loop["cpu_fraction"]) == set(loop["cpu_floor_fraction"]) == {*NODES, "recorder"}
@@ -103,6 +112,8 @@ def test_quick_goal_verdicts_follow_the_issue_bounds(quick_result: dict) -> None
         expected[f"{label} worst node CPU / its DDS floor"] = all(
             d["cpu_fraction"][k] <= 3.0 * v for k, v in d["cpu_floor_fraction"].items())
         expected[f"{label} messages lost (published - recorded)"] = d["messages_lost"] == 0
+    expected["foxglove client: tip laser samples it did not get"] = (
+        r["dds_loop"]["500_foxglove"]["foxglove_missing"] == 0)
     got = {g["goal"]: g["verdict"] for g in r["goals"]}
     assert got["dds 500 Hz 60 s deadline misses"] == "n/a"  # the minute-long run is not in --quick
     for name, ok in expected.items():
@@ -154,3 +165,17 @@ def test_tick_misses_with_timer_deadlines() -> None:
     r = tick_misses(start, end, P, due)
     assert r["source"] == "timer deadlines"
     assert (r["periods"], r["skipped"], r["overruns"]) == (500, 2, 2)
+
+
+def test_foxglove_client_comparison_counts_missing_and_duplicate_samples() -> None:
+    """Published stamps 0..99 ms; the client got 10..90 ms without 50 and 51, and 70 twice: its window is
+    10..90 (81 published), 2 missing, 1 duplicate; a topic it got nothing of has no window."""
+    from wingtunnel.bench.foxglove_client import compare_with_published
+
+    ms = 1_000_000
+    published = {"/a": [k * ms for k in range(100)], "/b": [k * ms for k in range(100)]}
+    got = [k * ms for k in range(10, 91) if k not in (50, 51)] + [70 * ms]
+    r = compare_with_published({"/a": got, "/b": []}, published)
+    assert r["/a"] == {"received": 80, "published_in_window": 81, "missing": 2, "duplicates": 1,
+                       "window_s": 0.08}
+    assert r["/b"]["received"] == 0 and r["/b"]["missing"] is None

@@ -21,7 +21,6 @@ The samples are written as the CDR bytes that arrived (no decode, no re-encode).
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import signal
@@ -34,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from wingtunnel.bags.writer import BagWriter, _encoder
-from wingtunnel.msgs.topics import TopicSpec, all_topics
+from wingtunnel.msgs.topics import LOSSLESS_DEPTH, TopicSpec, all_topics, lossless_qos
 from wingtunnel.msgs.typestore import TYPESTORE
 from wingtunnel.transport.port import Backend
 
@@ -44,7 +43,7 @@ __all__ = ["PARAMS_RECORD", "RECORDER_DEPTH", "SESSION_RECORD", "BagRecorder", "
 PARAMS_RECORD = "wingtunnel_node_parameters"
 """MCAP metadata record: node name -> JSON of its resolved parameters (used by ``wingtunnel replay``)."""
 
-RECORDER_DEPTH = 1000
+RECORDER_DEPTH = LOSSLESS_DEPTH
 """Depth the recorder's readers announce (their history is keep-all; the depth is informational)."""
 
 SESSION_RECORD = "wingtunnel_session"
@@ -155,7 +154,7 @@ class BagRecorder:
             self.writer.add_topic(spec.name, spec.typename, spec.qos)
             self._stamps[spec.name] = _StampTrack()
             holder: list[Any] = []
-            qos = dataclasses.replace(spec.qos, history="keep_all", depth=RECORDER_DEPTH)
+            qos = lossless_qos(spec)
             raw = getattr(self.node, "create_raw_subscription", None)
             if callable(raw):  # dds: CDR bytes straight into the bag, no decode/encode
                 raw(spec.typename, spec.name, self._raw_callback(spec), qos)

@@ -35,6 +35,42 @@ from wingtunnel.bench.node_probe import PARAMS_ENV, PROBE_DIR_ENV
 __all__ = ["bench_dds_loop"]
 
 
+def _free_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _tip_sensors(fx: Fixture) -> list[str]:
+    return [s for s in fx.sensors if s.startswith("tip")] or fx.sensors[:1]
+
+
+def _client_figures(client: Any, summary: dict[str, Any], bag_dir: Path) -> dict[str, Any]:
+    """What the Foxglove client got against the bag's stamps of the same topics; the bridge's CPU."""
+    import struct
+
+    from wingtunnel.bags.reader import BagReader
+    from wingtunnel.bench.foxglove_client import compare_with_published
+
+    published: dict[str, list[int]] = {t: [] for t in client.topics}
+    for m in BagReader(bag_dir).messages(client.topics):
+        sec, nsec = struct.unpack_from("<iI", m.data, 4)
+        published[m.topic].append(sec * 1_000_000_000 + nsec)
+    cmp = compare_with_published(client.stamps, published)
+    fg = summary.get("foxglove") or {}
+    missing = [v["missing"] for v in cmp.values()]
+    return {
+        "foxglove_client": {"topics": cmp, "error": client.error, "bridge": fg},
+        # every sample in the client's window, on every topic; a client that got nothing counts as all lost
+        "foxglove_missing": (sum(missing) if all(m is not None for m in missing)
+                             else sum(len(v) for v in published.values())),
+        "foxglove_received": sum(v["received"] for v in cmp.values()),
+        "foxglove_bridge_cpu_fraction": float(fg.get("cpu_fraction") or 0.0),
+    }
+
+
 def _probe_command(name: str, backend: str, params_file: Path, summary_file: Path,
                    realtime_priority: int = 0) -> list[str]:
     return [sys.executable, "-m", "wingtunnel.bench.node_probe", name, "--backend", backend,
@@ -45,15 +81,21 @@ def _probe_command(name: str, backend: str, params_file: Path, summary_file: Pat
 def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
                    realtime_priority: int | None = None,
                    node_params: dict[str, dict[str, Any]] | None = None,
-                   record: bool = True, floor: bool = True) -> dict[str, Any]:
+                   record: bool = True, floor: bool = True, foxglove: bool = False) -> dict[str, Any]:
     """One dds session at ``rate_hz`` for ``duration_s``: controller-loop figures, per-node resources.
 
     ``record``: with the session's bag recorder (its CPU is ``cpu_fraction["recorder"]``; every topic's
     published and recorded counts, ``messages_lost``). ``floor``: then the DDS floor of the same session
-    (:mod:`wingtunnel.bench.dds_floor`), ``cpu_floor_fraction`` with the same keys.
+    (:mod:`wingtunnel.bench.dds_floor`), ``cpu_floor_fraction`` with the same keys. ``foxglove`` (needs
+    ``record``): the session runs with its live view (``--foxglove``; the bridge's CPU is
+    ``cpu_fraction["foxglove_bridge"]``) and a Foxglove client (:mod:`wingtunnel.bench.foxglove_client`)
+    subscribed to the tip lasers; ``foxglove_client`` compares what it received with the bag, and
+    ``foxglove_missing`` sums the samples it did not get.
     """
     from wingtunnel.nodes import session_run
 
+    if foxglove and not record:
+        raise ValueError("foxglove: the client's samples are checked against the bag (record=True)")
     bag_dir = Path(tempfile.mkdtemp(prefix="bag-", dir=fx.workdir)) / "bag" if record else None
     cfg = fx.session_config("dds", duration_s, rate_hz, bag_dir=bag_dir)
     if realtime_priority is not None:  # 0: ordinary scheduling, no mlockall (comparison run)
@@ -68,10 +110,23 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
     share = CpuShare()
     t0 = time.monotonic()
     foreign = ForeignRealtime()
+    client = None
+    live = None
+    if foxglove:
+        from wingtunnel.bench.foxglove_client import FoxgloveCounter
+        from wingtunnel.msgs.topics import laser_topic
+
+        port = _free_port()
+        live = (port, "127.0.0.1")
+        client = FoxgloveCounter(f"ws://127.0.0.1:{port}", [laser_topic(s) for s in _tip_sensors(fx)])
+        client.start()  # connects once the bridge listens, then counts until the bridge closes
     try:
         with foreign:
-            summary = session_run.run_session(cfg, "dds")
+            summary = session_run.run_session(cfg, "dds", live=live)
     finally:
+        if client is not None:
+            client.stop()
+            client.join(10.0)
         session_run.node_command = original
         os.environ.pop(PARAMS_ENV, None)
         if old_env is None:
@@ -152,8 +207,12 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
         # lost: published but not recorded, topic by topic (a topic without a published count is not judged)
         out["messages_lost"] = sum(max(0, int(r["published"]) - int(r["recorded"])) for r in rows
                                    if r["published"] is not None)
+        if client is not None and bag_dir is not None:
+            out.update(_client_figures(client, summary, bag_dir))
         if bag_dir is not None:
             shutil.rmtree(bag_dir.parent, ignore_errors=True)
+    if foxglove:
+        out["cpu_fraction"]["foxglove_bridge"] = float(out.get("foxglove_bridge_cpu_fraction", 0.0))
     out["cpu_total_fraction"] = sum(out["cpu_fraction"].values())
     if floor:
         from wingtunnel.bench.dds_floor import floor_fractions, run_floor

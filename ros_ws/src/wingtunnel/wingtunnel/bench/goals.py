@@ -22,6 +22,7 @@ class Goal:
 _K1 = ("dds_loop", "1000")
 _K5 = ("dds_loop", "500")
 _K60 = ("dds_loop", "500_60s")
+_KF = ("dds_loop", "500_foxglove")
 
 
 def _session_goals(label: str, key: tuple[str, ...], misses: float) -> tuple[Goal, ...]:
@@ -42,6 +43,9 @@ GOALS: tuple[Goal, ...] = (
     *_session_goals("dds 500 Hz", _K5, 0.001),
     *_session_goals("dds 500 Hz 60 s", _K60, 0.001),
     *_session_goals("dds 1 kHz", _K1, 0.005),
+    *_session_goals("dds 500 Hz + foxglove client", _KF, 0.001),
+    Goal("foxglove client: tip laser samples it did not get", (*_KF, "foxglove_missing"), 0.5, True,
+         "messages"),
     Goal("dds 1 kHz period jitter p99", (*_K1, "jitter_p99_us"), 200.0, True, "us"),
     Goal("lockstep without recording / numpy floor at session rates",
          ("lockstep_ratio_to_floor", "no_recording"), 0.5, False, "ratio"),
@@ -131,6 +135,10 @@ def format_report(r: dict[str, Any]) -> str:
             lines.append(f"           recorded {d['messages_recorded']} of {d['messages_published']} "
                          f"messages published ({d['messages_lost']} lost), all processes "
                          f"{d.get('cpu_total_fraction', 0):.2f} cores")
+        if "foxglove_missing" in d:
+            lines.append(f"           foxglove client: {d['foxglove_received']} tip laser samples received, "
+                         f"{d['foxglove_missing']} missing; bridge "
+                         f"{d.get('foxglove_bridge_cpu_fraction', 0) * 100:.0f} % of a core")
         lines.append(
             f"           transport p50/p99 {d.get('transport_p50_us', 0):.0f}/"
             f"{d.get('transport_p99_us', 0):.0f} us, "

@@ -1,7 +1,8 @@
 """``wingtunnel bench``: every benchmark in one run, on this machine (see docs/benchmarks.md).
 
 Order: design and sweep speed (cheap, CPU only), controller step, lockstep speed (inproc sessions), then the
-real-time loops on dds (500 Hz, 1 kHz). The load average is recorded before and after, and around each dds
+real-time loops on dds (500 Hz, 1 kHz, 500 Hz with the Foxglove live view and a client, 500 Hz for
+60 s). The load average is recorded before and after, and around each dds
 run, because real-time figures on a shared machine depend on it.
 """
 
@@ -74,6 +75,17 @@ def run_bench(quick: bool = False, *, dds: bool = True) -> dict[str, Any]:
                 log("dds session at 500 Hz for 60 s ...")
                 d = bench_dds_loop(fx, 500.0, 60.0)
                 loops["500_60s"] = d
+            log(f"dds session at 500 Hz for {plan.dds_duration_s:g} s with --foxglove and a client ...")
+            d = bench_dds_loop(fx, 500.0, plan.dds_duration_s, floor=False, foxglove=True)
+            base = loops.get("500", {})
+            if base.get("cpu_floor_fraction"):  # the same session's floors (the bridge has none)
+                d["cpu_floor_fraction"] = dict(base["cpu_floor_fraction"])
+                d["cpu_over_floor"] = {k: d["cpu_fraction"][k] / v for k, v in d["cpu_floor_fraction"].items()
+                                       if v > 0 and k in d["cpu_fraction"]}
+                d["cpu_over_floor_max"] = max(d["cpu_over_floor"].values(), default=0.0)
+            loops["500_foxglove"] = d
+            log(f"foxglove client: {d.get('foxglove_received', 0)} tip laser samples, "
+                f"{d.get('foxglove_missing')} missing")
             if not quick:  # what SCHED_FIFO + mlockall buy: the 1 kHz loop as ordinary processes
                 log(f"dds session at 1000 Hz for {plan.dds_duration_s:g} s, ordinary scheduling ...")
                 d = bench_dds_loop(fx, 1000.0, plan.dds_duration_s, realtime_priority=0, record=False,

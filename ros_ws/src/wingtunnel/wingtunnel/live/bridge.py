@@ -3,13 +3,15 @@
 Subscribes every session topic on the backend (like ``wingtunnel bag record``) and serves it with
 :class:`~wingtunnel.live.server.LiveServer`. Prints one JSON line ``{"url": ...}`` on stdout once listening,
 runs until SIGINT/SIGTERM (or ``--duration-s`` wall seconds), then prints
-``{"sent": {...}, "errors": {...}}``.
+``{"sent": {...}, "errors": {...}, "cpu_fraction": ...}`` (its own CPU from the end of its set-up, as the
+recorder reports it).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import time
@@ -79,6 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     print(json.dumps({"url": server.url, "port": server.port}), flush=True)
     t_end = None if args.duration_s is None else time.monotonic() + float(args.duration_s)
+    cpu0, wall0 = os.times(), time.monotonic()
     try:
         while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
             _spin(backend, 0.1)
@@ -89,5 +92,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             backend.shutdown()
         except Exception:  # pragma: no cover - best effort
             pass
+    cpu1, wall = os.times(), time.monotonic() - wall0
+    cpu_s = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
+    result.update(cpu_s=cpu_s, run_wall_s=wall, cpu_fraction=cpu_s / wall if wall > 0 else 0.0)
     print(json.dumps(result), flush=True)
     return 0

@@ -1,9 +1,11 @@
 """Feed a :class:`~wingtunnel.live.server.LiveServer` from a running session's backend.
 
 :func:`attach` creates a node (``foxglove_bridge``) on any port backend (inproc, dds, rclpy) that subscribes
-to every session topic, like the bag recorder, and forwards each message to the server with the node's
-clock as log time (simulated time on inproc). Messages are serialized only while a Foxglove client is
-subscribed to their topic, so an idle live view costs one dictionary look-up per message.
+to every session topic like the bag recorder, with keep-all readers
+(:func:`~wingtunnel.msgs.topics.lossless_qos`), and forwards each message to the server with the node's
+clock as log time (simulated time on inproc). On dds the subscriptions are raw, so the CDR bytes go to the
+client as they arrived (no decode, no encode); on the other backends a message is serialized only while a
+Foxglove client is subscribed to its topic.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 from wingtunnel.live.server import LiveServer
-from wingtunnel.msgs.topics import TopicSpec, all_topics
+from wingtunnel.msgs.topics import TopicSpec, all_topics, lossless_qos
 
 __all__ = ["LiveTap", "attach"]
 
@@ -28,10 +30,18 @@ class LiveTap:
         self.errors: dict[str, str] = {}
         self._closed = False
         self._subs = []
+        self.raw = False
+        """True when the backend delivers serialized messages (dds raw subscriptions)."""
+        raw = getattr(self.node, "create_raw_subscription", None)
         for spec in self.specs:
             server.advertise(spec.name, spec.typename)
-            self._subs.append(self.node.create_subscription(spec.typename, spec.name, self._callback(spec),
-                                                            spec.qos))
+            qos = lossless_qos(spec)
+            if callable(raw):
+                self._subs.append(raw(spec.typename, spec.name, self._raw_callback(spec), qos))
+                self.raw = True
+            else:
+                self._subs.append(self.node.create_subscription(spec.typename, spec.name,
+                                                                self._callback(spec), qos))
 
     def _callback(self, spec: TopicSpec) -> Any:
         topic, typename = spec.name, spec.typename
@@ -42,6 +52,19 @@ class LiveTap:
                 return
             try:
                 server.tap_msg(topic, typename, msg, now())
+            except Exception as exc:  # the live view must never take the session down
+                self.errors.setdefault(topic, f"{type(exc).__name__}: {exc}")
+        return cb
+
+    def _raw_callback(self, spec: TopicSpec) -> Any:
+        topic, typename = spec.name, spec.typename
+        server, now = self.server, self.node.now_ns
+
+        def cb(data: bytes | memoryview, source_timestamp_ns: int = 0) -> None:
+            if self._closed:
+                return
+            try:
+                server.tap(topic, typename, data, now())
             except Exception as exc:  # the live view must never take the session down
                 self.errors.setdefault(topic, f"{type(exc).__name__}: {exc}")
         return cb

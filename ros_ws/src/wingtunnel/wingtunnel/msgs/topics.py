@@ -23,6 +23,7 @@ Conventions (see ``docs/runtime.md`` for the node side):
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,6 +39,7 @@ __all__ = [
     "TopicSpec",
     "all_topics",
     "laser_topic",
+    "lossless_qos",
     "qos_as_rosbag2",
     "subscribed_topics",
     "topic_spec",
@@ -182,6 +184,18 @@ def all_topics(sensors: tuple[str, ...] | list[str]) -> list[TopicSpec]:
     out = [topic_spec(laser_topic(s)) for s in sensors]
     out.extend(t for n, t in TOPICS.items() if n != LASER_PATTERN)
     return out
+
+
+LOSSLESS_DEPTH = 1000
+"""Depth a keep-all reader announces (its history is keep-all; the depth is informational)."""
+
+
+def lossless_qos(spec: TopicSpec) -> QoS:
+    """The QoS of a reader that must see every sample of ``spec`` (the bag recorder, the live bridge):
+    the topic's own QoS with keep-all history. History is local to the reader and takes no part in QoS
+    matching, so such a reader matches every writer of the topic; it buffers through a stall of its
+    process (a keep-last-10 reader at 1 kHz loses what arrives 10 ms after it stops taking)."""
+    return dataclasses.replace(spec.qos, history="keep_all", depth=LOSSLESS_DEPTH)
 
 
 def qos_as_rosbag2(qos: QoS) -> dict[str, Any]:

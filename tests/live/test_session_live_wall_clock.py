@@ -1,0 +1,111 @@
+"""End to end: ``wingtunnel session --backend dds|rclpy --foxglove 0 --bag DIR`` (the default session, node
+processes on a wall clock, the live view a bridge process beside them).
+
+A Foxglove WebSocket client subscribes to both tip lasers while the session runs and receives until the
+bridge closes. Every sample the bag holds between the first and the last stamp the client got reached the
+client once, byte for byte (issue 13: Foxglove's own client had received 442 of ~8000 ``tip_le`` samples in
+8 s; the bridge's keep-last-10 readers lost what arrived while it stalled). Independent reader: rosbags.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import queue
+import re
+import struct
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import websockets
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+from test_live_server import RANGE, SUBPROTOCOLS, Client
+
+pytestmark = [pytest.mark.dds, pytest.mark.slow]
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+TIPS = ("/wing/laser/tip_le", "/wing/laser/tip_te")
+
+
+def _stamp(msg: object) -> int:
+    st = msg.header.stamp  # type: ignore[attr-defined]
+    return int(st.sec) * 10**9 + int(st.nanosec)
+
+
+def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path: Path,
+                                                                      wall_backend: str) -> None:
+    bag = tmp_path / "bag"
+    cmd = [sys.executable, "-m", "wingtunnel", "session", "--backend", wall_backend, "--duration-s", "4",
+           "--bag", str(bag), "--foxglove", "0", "--json"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines: queue.Queue[str] = queue.Queue()
+    err: list[str] = []
+
+    def read_stderr() -> None:
+        assert p.stderr is not None
+        for ln in p.stderr:
+            err.append(ln)
+            lines.put(ln)
+
+    threading.Thread(target=read_stderr, daemon=True).start()
+    got: dict[str, list[bytes]] = {t: [] for t in TIPS}
+    try:
+        url = None
+        t_end = time.monotonic() + 240
+        while url is None:
+            try:
+                ln = lines.get(timeout=max(0.1, t_end - time.monotonic()))
+            except queue.Empty:
+                pytest.fail(f"no foxglove url on stderr: {''.join(err)[-800:]}")
+            m = re.search(r"foxglove: open (ws://127\.0\.0\.1:\d+)", ln)
+            url = m.group(1) if m else None
+
+        async def run() -> None:
+            async with websockets.connect(url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
+                c = Client(ws)
+                await c.handshake(set(TIPS), timeout_s=60)
+                for i, topic in enumerate(TIPS):
+                    await c.subscribe(topic, i)
+                while True:  # until the bridge closes at the session's end
+                    try:
+                        frame = await asyncio.wait_for(ws.recv(), 60)
+                    except websockets.ConnectionClosed:
+                        return
+                    if isinstance(frame, bytes) and frame[0] == 0x01:
+                        sub_id = struct.unpack_from("<I", frame, 1)[0]
+                        got[TIPS[sub_id]].append(bytes(frame[13:]))
+
+        asyncio.run(run())
+        out, _ = p.communicate(timeout=300)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+    assert p.returncode == 0, "".join(err)[-800:]
+    summary = json.loads(out)
+    assert summary["foxglove"]["errors"] == {}
+    assert not summary["stopper_deployed"]
+
+    recorded: dict[str, dict[int, bytes]] = {t: {} for t in TIPS}
+    with AnyReader([bag], default_typestore=STORE) as r:
+        for conn, _, raw in r.messages(connections=[c for c in r.connections if c.topic in TIPS]):
+            recorded[conn.topic][_stamp(STORE.deserialize_cdr(bytes(raw), RANGE))] = bytes(raw)
+    for topic in TIPS:
+        live = {}
+        for payload in got[topic]:
+            stamp = _stamp(STORE.deserialize_cdr(payload, RANGE))
+            assert stamp not in live, f"{topic}: sample {stamp} received twice"
+            live[stamp] = payload
+        assert len(live) > 1000, f"{topic}: only {len(live)} samples received"  # 4 s at 1 kHz, minus set-up
+        lo, hi = min(live), max(live)
+        window = {s: raw for s, raw in recorded[topic].items() if lo <= s <= hi}
+        missing = sorted(set(window) - set(live))
+        assert not missing, f"{topic}: {len(missing)} of {len(window)} not received, first {missing[:5]}"
+        assert all(live[s] == raw for s, raw in window.items())  # the bag's CDR bytes, unchanged
+        # the client was subscribed for the run: its window ends with the bag's last sample of the topic
+        assert hi == max(recorded[topic])
