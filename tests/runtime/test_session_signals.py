@@ -41,6 +41,11 @@ def _start(tmp_path: Path, backend: str) -> tuple[subprocess.Popen[str], Path]:
     f.write_text(yaml.safe_dump(json.loads(json.dumps(cfg))), encoding="utf-8")
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(HERE), env.get("PYTHONPATH", "")])
+    # the session's working directory (node logs, parameter files) under this test's tmp_path: a session
+    # killed outright cannot remove it, and CI runs left one in /tmp each
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    env["TMPDIR"] = str(tmpdir)
     # its own process group: whatever this test does, the group can be cleaned up at the end
     sess = subprocess.Popen([sys.executable, "-m", "wingtunnel", "session", str(f), "--json"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
