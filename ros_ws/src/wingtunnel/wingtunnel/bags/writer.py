@@ -24,7 +24,7 @@ import contextlib
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from functools import cache
 from pathlib import Path
 from types import TracebackType
@@ -73,17 +73,27 @@ def mcap_path_of(bag_dir: Path) -> Path:
 
 _HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
+try:  # the C function itself: signal.pthread_sigmask converts every returned signal number to an enum,
+    # which cost more than the system call (an inproc session with a bag holds the signals ~6000 times per
+    # simulated second)
+    from _signal import pthread_sigmask as _sigmask
+except ImportError:  # pragma: no cover - not CPython
+    _sigmask = signal.pthread_sigmask
 
-@contextlib.contextmanager
-def _signals_held() -> Iterator[None]:
+
+class _SignalsHeld:
     """Block SIGINT and SIGTERM for this thread while the body runs; a pending one is delivered after it."""
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+    __slots__ = ("_old",)
+
+    def __enter__(self) -> None:
+        self._old = _sigmask(signal.SIG_BLOCK, _HELD_SIGNALS)
+
+    def __exit__(self, *exc: object) -> None:
+        _sigmask(signal.SIG_SETMASK, self._old)
 
 
+_signals_held = _SignalsHeld
 _NOTHING_HELD = contextlib.nullcontext()
 
 
