@@ -76,9 +76,11 @@ _HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 try:  # the C function itself: signal.pthread_sigmask converts every returned signal number to an enum,
     # which cost more than the system call (an inproc session with a bag holds the signals ~6000 times per
     # simulated second)
+    from _signal import getsignal as _getsignal
     from _signal import pthread_sigmask as _sigmask
 except ImportError:  # pragma: no cover - not CPython
     _sigmask = signal.pthread_sigmask
+    _getsignal = signal.getsignal
 
 
 class _SignalsHeld:
@@ -101,9 +103,9 @@ def _signals_can_interrupt() -> bool:
     """A signal handler of this process may raise in the middle of a write (Python's default SIGINT handler
     raises KeyboardInterrupt). Handlers that only set a flag (``wingtunnel bag record``, the node runner)
     cannot, and then holding the signals for every message — two system calls each — is not needed."""
-    if threading.current_thread() is not threading.main_thread():
+    if threading.get_ident() != threading.main_thread().ident:
         return False  # Python runs signal handlers in the main thread only
-    return signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    return _getsignal(signal.SIGINT) is signal.default_int_handler
 
 
 class BagWriter:
