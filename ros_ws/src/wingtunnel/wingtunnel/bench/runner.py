@@ -1,9 +1,9 @@
 """``wingtunnel bench``: every benchmark in one run, on this machine (see docs/benchmarks.md).
 
 Order: design and sweep speed (cheap, CPU only), controller step, lockstep speed (inproc sessions), then the
-real-time loops on dds (500 Hz, 1 kHz, 500 Hz with the Foxglove live view and a client, 500 Hz for
-60 s). The load average is recorded before and after, and around each dds
-run, because real-time figures on a shared machine depend on it.
+real-time loops on dds (500 Hz, 1 kHz, 500 Hz for 60 s, 500 Hz with the Foxglove live view and a client,
+1 kHz with ordinary scheduling). The load average is recorded before and after, and around each dds run,
+because real-time figures on a shared machine depend on it.
 """
 
 from __future__ import annotations
