@@ -9,15 +9,11 @@ from __future__ import annotations
 
 import asyncio
 import json
-import queue
-import re
-import subprocess
 import sys
-import threading
 from pathlib import Path
 
-import pytest
 import websockets
+from live_session import LiveSession
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from test_live_server import LASER, RANGE, SUBPROTOCOLS, Client
@@ -29,28 +25,9 @@ def test_live_view_of_a_running_session_matches_its_bag(tmp_path: Path):
     bag = tmp_path / "bag"
     cmd = [sys.executable, "-m", "wingtunnel", "session", "--backend", "inproc", "--duration-s", "3",
            "--bag", str(bag), "--foxglove", "0", "--report", "--json"]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    lines: queue.Queue[str] = queue.Queue()
-    err: list[str] = []
-
-    def read_stderr() -> None:
-        assert p.stderr is not None
-        for ln in p.stderr:
-            err.append(ln)
-            lines.put(ln)
-
-    threading.Thread(target=read_stderr, daemon=True).start()
+    sess = LiveSession(cmd)
     try:
-        url = None
-        while url is None:
-            try:
-                ln = lines.get(timeout=240)
-            except queue.Empty:
-                pytest.fail(f"no foxglove url on stderr: {''.join(err)[-500:]}")
-            m = re.search(r"foxglove: open (ws://127\.0\.0\.1:\d+)", ln)
-            url = m.group(1) if m else None
-            if p.poll() is not None and url is None:
-                pytest.fail(f"session ended without a live server: {''.join(err)[-500:]}")
+        url = sess.url
 
         async def run() -> list[tuple[int, int, bytes]]:
             async with websockets.connect(url, subprotocols=SUBPROTOCOLS) as ws:
@@ -60,11 +37,10 @@ def test_live_view_of_a_running_session_matches_its_bag(tmp_path: Path):
                 return await c.messages(200, timeout_s=60)
 
         got = asyncio.run(run())
-        out, _ = p.communicate(timeout=300)
+        out = sess.communicate()
     finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 0, "".join(err)[-800:]
+        sess.kill()
+    assert sess.proc.returncode == 0, sess.stderr_tail()
     summary = json.loads(out)
     assert Path(summary["report"]["png"]).exists() and Path(summary["report"]["html"]).exists()
     assert summary["foxglove"]["errors"] == {}

@@ -11,17 +11,13 @@ from __future__ import annotations
 
 import asyncio
 import json
-import queue
-import re
 import struct
-import subprocess
 import sys
-import threading
-import time
 from pathlib import Path
 
 import pytest
 import websockets
+from live_session import LiveSession
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from test_live_server import RANGE, SUBPROTOCOLS, Client
@@ -42,28 +38,10 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
     bag = tmp_path / "bag"
     cmd = [sys.executable, "-m", "wingtunnel", "session", "--backend", wall_backend, "--duration-s", "4",
            "--bag", str(bag), "--foxglove", "0", "--json"]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    lines: queue.Queue[str] = queue.Queue()
-    err: list[str] = []
-
-    def read_stderr() -> None:
-        assert p.stderr is not None
-        for ln in p.stderr:
-            err.append(ln)
-            lines.put(ln)
-
-    threading.Thread(target=read_stderr, daemon=True).start()
     got: dict[str, list[bytes]] = {t: [] for t in TIPS}
+    sess = LiveSession(cmd)
     try:
-        url = None
-        t_end = time.monotonic() + 240
-        while url is None:
-            try:
-                ln = lines.get(timeout=max(0.1, t_end - time.monotonic()))
-            except queue.Empty:
-                pytest.fail(f"no foxglove url on stderr: {''.join(err)[-800:]}")
-            m = re.search(r"foxglove: open (ws://127\.0\.0\.1:\d+)", ln)
-            url = m.group(1) if m else None
+        url = sess.url
 
         async def run() -> None:
             async with websockets.connect(url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
@@ -81,12 +59,10 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
                         got[TIPS[sub_id]].append(bytes(frame[13:]))
 
         asyncio.run(run())
-        out, _ = p.communicate(timeout=300)
+        out = sess.communicate()
     finally:
-        if p.poll() is None:
-            p.kill()
-            p.wait()
-    assert p.returncode == 0, "".join(err)[-800:]
+        sess.kill()
+    assert sess.proc.returncode == 0, sess.stderr_tail()
     summary = json.loads(out)
     assert summary["foxglove"]["errors"] == {}
     assert not summary["stopper_deployed"]

@@ -37,34 +37,24 @@ class LiveTap:
             server.advertise(spec.name, spec.typename)
             qos = lossless_qos(spec)
             if callable(raw):
-                self._subs.append(raw(spec.typename, spec.name, self._raw_callback(spec), qos))
+                self._subs.append(raw(spec.typename, spec.name, self._callback(spec, raw=True), qos))
                 self.raw = True
             else:
                 self._subs.append(self.node.create_subscription(spec.typename, spec.name,
                                                                 self._callback(spec), qos))
 
-    def _callback(self, spec: TopicSpec) -> Any:
+    def _callback(self, spec: TopicSpec, raw: bool = False) -> Any:
+        """The subscription callback of ``spec``: a decoded message (``raw=False``, serialized by the server
+        only while a client listens) or the CDR bytes of a raw subscription (``raw=True``, forwarded)."""
         topic, typename = spec.name, spec.typename
         server, now = self.server, self.node.now_ns
+        send = server.tap if raw else server.tap_msg
 
-        def cb(msg: Any) -> None:
+        def cb(payload: Any, *_: Any) -> None:  # raw: (data, source_timestamp_ns)
             if self._closed:
                 return
             try:
-                server.tap_msg(topic, typename, msg, now())
-            except Exception as exc:  # the live view must never take the session down
-                self.errors.setdefault(topic, f"{type(exc).__name__}: {exc}")
-        return cb
-
-    def _raw_callback(self, spec: TopicSpec) -> Any:
-        topic, typename = spec.name, spec.typename
-        server, now = self.server, self.node.now_ns
-
-        def cb(data: bytes | memoryview, source_timestamp_ns: int = 0) -> None:
-            if self._closed:
-                return
-            try:
-                server.tap(topic, typename, data, now())
+                send(topic, typename, payload, now())
             except Exception as exc:  # the live view must never take the session down
                 self.errors.setdefault(topic, f"{type(exc).__name__}: {exc}")
         return cb
