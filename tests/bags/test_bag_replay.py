@@ -81,6 +81,23 @@ def test_recorded_parameters_the_node_no_longer_has_are_ignored(tmp_path: Path) 
     assert res.identical
 
 
+def test_a_bag_recorded_with_the_retired_v1_stopper_logic_replays_through_the_supervisor(tmp_path: Path
+                                                                                          ) -> None:
+    """``stopper.logic: v1`` was retired (issue 13). A bag that recorded it replays with the supervisor and
+    says so; asking for v1 explicitly is a one-line error naming the key. The supervisor takes the same
+    deploy as the recorded one here: 25 mm over the 20 mm limit, 5 samples of persistence."""
+    bag = tmp_path / "v1"
+    mini_stopper_session(bag, step_at_ms=300, duration_ms=500, recorded_extra={"logic": "v1"})
+    res = replay_bag(bag, ["stopper"])
+    assert "'v1' was retired; replayed with 'supervisor'" in res.parameters["stopper"]
+    assert res.identical, "\n".join(res.event_diff())
+    out = subprocess.run([sys.executable, "-m", "wingtunnel", "replay", str(bag), "--fast",
+                          "--param", "stopper.logic=v1"], capture_output=True, text=True)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "logic" in lines[0] and "retired" in lines[0], out.stderr
+
+
 def test_replay_does_not_wait_for_the_sessions_subscribers(session_bag: Path) -> None:
     """A wall-clock session records ``wait_for_subscribers`` (its recorder, its other nodes) in the stopper's
     parameters; the replay has none of those subscribers and must not hold the replayed stopper's periodic

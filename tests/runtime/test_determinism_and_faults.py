@@ -43,13 +43,12 @@ def test_same_inproc_session_twice_gives_identical_bags(tmp_path: Path) -> None:
     assert _messages(Path(other["bag"])) != a
 
 
-def _inproc_nodes(logic: str = "supervisor") -> tuple[InprocBackend, object, object, object]:
+def _inproc_nodes() -> tuple[InprocBackend, object, object, object]:
     be = InprocBackend()
     cfg = toy_session(V_TEST, duration_s=2.0)
     from wingtunnel.config.session import node_parameters
 
     params = node_parameters(cfg)
-    params["stopper"]["logic"] = logic
     objs = []
     for name, mod in (("plant_sim", plant_sim), ("controller", controller), ("stopper", stopper)):
         node = be.create_node(mod.NODE_NAME, parameters=params[name])
@@ -57,9 +56,8 @@ def _inproc_nodes(logic: str = "supervisor") -> tuple[InprocBackend, object, obj
     return be, objs[0], objs[1], objs[2]
 
 
-@pytest.mark.parametrize("logic", ["supervisor", "v1"])
-def test_controller_rejects_nan_and_out_of_range_readings_and_keeps_control(logic: str) -> None:
-    be, plant, ctl, stop = _inproc_nodes(logic)
+def test_controller_rejects_nan_and_out_of_range_readings_and_keeps_control() -> None:
+    be, plant, ctl, stop = _inproc_nodes()
     be.spin(500_000_000)
     laser = plant.sim.lasers[0]
     laser.set_fault(True)  # tip_le -> NaN for 40 ms: 40 readings at 1 kHz
@@ -77,16 +75,12 @@ def test_controller_rejects_nan_and_out_of_range_readings_and_keeps_control(logi
     assert s["received"] == 2 * 2000
     assert plant.sim.tip_max_abs_m < 0.01
     summary = stop.summary()
-    if logic == "v1":
-        assert stop.logic.invalid_readings == 40  # NaN; the +inf readings count as over the limit instead
-        assert not stop.logic.deployed  # +inf of a range narrower than the limit says nothing about the limit
-    else:
-        # the supervisor skips a 40 ms NaN burst (< the 50 ms invalid timeout) but takes out-of-range (+inf)
-        # as beyond the limit, whatever the range: it deploys 3 samples (its persistence) into the +inf run
-        kinds = [(e["kind"], e["cause"]) for e in stop.sup.event_dicts()]
-        assert ("trigger", "sensor_invalid") not in kinds
-        assert summary["cause"] == "displacement_limit"
-        assert summary["deploy_t_ns"] == pytest.approx(1_003_000_000, abs=1_000_000)
+    # the supervisor skips a 40 ms NaN burst (< the 50 ms invalid timeout) but takes out-of-range (+inf)
+    # as beyond the limit, whatever the range: it deploys 3 samples (its persistence) into the +inf run
+    kinds = [(e["kind"], e["cause"]) for e in stop.sup.event_dicts()]
+    assert ("trigger", "sensor_invalid") not in kinds
+    assert summary["cause"] == "displacement_limit"
+    assert summary["deploy_t_ns"] == pytest.approx(1_003_000_000, abs=1_000_000)
 
 
 def test_manual_deploy_through_trigger_service() -> None:
@@ -150,8 +144,6 @@ def test_reset_service_is_refused_while_a_condition_holds_and_retracts_when_acce
     be.spin(1_000_000_000)
     assert stop.sup.state == "armed" and plant.sim.stopper_position == pytest.approx(0.0)  # retracted
     assert not be.call_service("/stopper/reset", req).success  # nothing to reset
-    v1 = _inproc_nodes("v1")
-    assert not v1[0].call_service("/stopper/reset", req).success
 
 
 def test_a_command_gap_still_open_at_the_end_of_the_run_is_reported() -> None:

@@ -38,6 +38,7 @@ def test_builtin_default_session_is_valid() -> None:
         ("backend: zmq\n", "session.backend"),
         ("dds: {controller_backend: inproc}\n", "session.dds.controller_backend"),
         ("durration_s: 3\n", "session.durration_s"),
+        ("stopper: {logic: v1}\n", "session.stopper.logic"),  # retired in issue 13: one code path
     ],
 )
 def test_bad_session_keys_are_one_line_errors(tmp_path: Path, text: str, key: str) -> None:

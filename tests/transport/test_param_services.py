@@ -213,7 +213,7 @@ def test_ros2_param_against_a_dds_node_as_against_an_rclpy_node(domain_id: int, 
         assert "supervisor" in get.stdout, get.stdout + get.stderr
         desc = _ros2("param", "describe", "/stopper", "logic", env=env)
         assert "Read only: true" in desc.stdout
-        st = _ros2("param", "set", "/stopper", "logic", "v1", env=env)
+        st = _ros2("param", "set", "/stopper", "logic", "supervisor", env=env)
         assert "read-only while the node runs" in st.stdout + st.stderr
     finally:
         for p in procs:

@@ -384,6 +384,12 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
         if stale:  # recorded by an older version of the node: keep what still exists, say what was dropped
             values = {k: v for k, v in values.items() if k in known}
             source += f" (ignored keys the node no longer has: {', '.join(stale)})"
+        overridden = (param_overrides or {}).get(name, {})
+        for key, retired in getattr(mod, "RETIRED_VALUES", {}).items():  # recorded values the node no
+            old = recorded_params.get(name, {}).get(key)  # longer accepts (an override is checked as given)
+            if isinstance(old, str) and old in retired and key not in overridden:
+                values[key] = retired[old]
+                source += f" ({key}: {old!r} was retired; replayed with {retired[old]!r})"
         if "wait_for_subscribers" in known:  # session wiring, not logic: no recorder here to wait for
             values["wait_for_subscribers"] = {}
         parameters[name] = source

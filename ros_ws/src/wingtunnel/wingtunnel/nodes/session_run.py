@@ -342,18 +342,14 @@ def expected_subscribers(params: dict[str, dict[str, Any]], sensors: list[str], 
                          recorder: bool, bridge: bool, publisher: str = "plant_sim") -> dict[str, int]:
     """Topic -> number of processes of this session that subscribe to it, for the topics ``publisher``
     publishes (each node holds its first periodic message until all have matched: the bag then has every
-    message the session publishes). From the topic table's ``SUBSCRIBES``; the first version of the
-    stopper logic subscribes to its monitored lasers only."""
+    message the session publishes). From the topic table's ``SUBSCRIBES``."""
     from wingtunnel.msgs import topics as tp
 
     monitored = list(params["stopper"].get("monitored_sensors") or []) or sensors
     lists = [tp.subscribed_topics("plant_sim", sensors, monitored),
              tp.subscribed_topics("controller", sensors, monitored)]
     if stopper:
-        if params["stopper"].get("logic", "supervisor") == "supervisor":
-            lists.append(tp.subscribed_topics("stopper", sensors, monitored))
-        else:
-            lists.append([tp.laser_topic(s) for s in monitored])
+        lists.append(tp.subscribed_topics("stopper", sensors, monitored))
     lists += [tp.subscribed_topics("recorder", sensors, monitored)] * (int(recorder) + int(bridge))
     counts: dict[str, int] = {}
     for topics in lists:

@@ -1,9 +1,11 @@
-"""stopper node (first version): deploy the flutter stopper on a displacement limit or on request.
+"""stopper node: its parameters and wiring; the decisions are the safety supervisor's
+(:mod:`wingtunnel.nodes.stopper_supervisor`, :class:`wingtunnel.safety.supervisor.Supervisor`).
 
-Subscribes ``/wing/laser/<sensor>``; serves ``/stopper/deploy`` (std_srvs/Trigger, manual deploy); publishes
-``/stopper/command`` (latched: ``stopper_deploy`` 0.0 at start, 1.0 on deploy), ``/tunnel/speed_request`` on
-deploy, ``/safety/state`` (10 Hz) and ``/diagnostics`` (1 Hz). The decision is
-:class:`wingtunnel.safety.logic.StopperLogic`.
+Subscribes the monitored ``/wing/laser/<sensor>`` topics and the supervisor's other inputs; serves
+``/stopper/deploy`` and ``/stopper/reset`` (std_srvs/Trigger); publishes ``/stopper/command`` (latched:
+``stopper_deploy`` 0.0 at start, 1.0 on deploy), ``/tunnel/speed_request`` on deploy, ``/safety/state``
+and ``/diagnostics``. The first version's logic (displacement limit and manual only, ``logic: v1``) was
+retired in issue 13: the stopper is one code path.
 """
 
 from __future__ import annotations
@@ -14,16 +16,23 @@ from typing import Any
 from wingtunnel.config.schema import Field
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
-from wingtunnel.nodes.models import laser_names
 from wingtunnel.nodes.subscriber_gate import GATE_FIELDS, SubscriberGate
-from wingtunnel.nodes.timing import LoopTimer
-from wingtunnel.safety.logic import DeployDecision, StopperLogic, StopperLogicConfig
 from wingtunnel.safety.schema import validate_safety_config
 from wingtunnel.transport.port import Node
 
-__all__ = ["NODE_NAME", "PARAMETERS", "StopperNode", "StopperPorts", "effective_displacement", "setup"]
+__all__ = ["NODE_NAME", "PARAMETERS", "RETIRED_VALUES", "StopperPorts", "effective_displacement", "setup"]
 
 NODE_NAME = "stopper"
+
+RETIRED_VALUES: dict[str, dict[Any, Any]] = {"logic": {"v1": "supervisor"}}
+"""Parameter values a bag may have recorded that the node no longer has -> what a replay uses instead."""
+
+
+def _logic_check(v: Any) -> str | None:
+    if v == "v1":
+        return ("'v1' was retired: the stopper runs the safety supervisor only (a bag recorded with v1 "
+                "replays through the supervisor)")
+    return None if v == "supervisor" else "expected 'supervisor'"
 
 PARAMETERS: tuple[Field, ...] = (
     Field("sensors", "list", [], item=str, doc="laser sensors subscribed (empty: every laser of the model)"),
@@ -34,7 +43,7 @@ PARAMETERS: tuple[Field, ...] = (
         "list",
         [],
         item=str,
-        doc="sensors the stopper watches, every trigger (v1: the limit only) (empty: all)",
+        doc="sensors the stopper watches, with every trigger (empty: all)",
     ),
     Field(
         "displacement_limit_m",
@@ -60,9 +69,9 @@ PARAMETERS: tuple[Field, ...] = (
         "logic",
         str,
         "supervisor",
-        choices=("supervisor", "v1"),
-        doc="supervisor: the safety package's Supervisor (every trigger); v1: the first version, "
-        "displacement limit and manual only (safety/logic.py, kept to replay bags recorded with it)",
+        check=_logic_check,
+        doc="'supervisor' (the only one): the safety package's Supervisor, every trigger; the first version, "
+        "v1, was retired",
     ),
     Field("safety", dict, {}, doc="supervisor: configuration overrides (safety schema keys)"),
     Field("tick_period_s", float, 0.001, gt=0, le=1, doc="supervisor: watchdog tick period"),
@@ -73,8 +82,8 @@ PARAMETERS: tuple[Field, ...] = (
 
 
 def effective_displacement(params: Mapping[str, Any]) -> tuple[float, int]:
-    """Displacement limit [m] and persistence [samples] the stopper applies for its parameters (either
-    logic): ``safety.displacement`` overrides, else ``displacement_limit_m`` / ``persistence_samples``, else
+    """Displacement limit [m] and persistence [samples] the stopper applies for its parameters:
+    ``safety.displacement`` overrides, else ``displacement_limit_m`` / ``persistence_samples``, else
     the safety schema's defaults. Also for parameter mappings read back from a bag (missing keys allowed)."""
     d = validate_safety_config({})["displacement"]
     safety = params.get("safety")
@@ -89,11 +98,10 @@ def effective_displacement(params: Mapping[str, Any]) -> tuple[float, int]:
 
 
 class StopperPorts:
-    """The stopper node's wiring, the same for both logics (v1 here, supervisor in
-    :mod:`wingtunnel.nodes.stopper_supervisor`): the publishers of ``/stopper/command`` (latched),
-    ``/tunnel/speed_request``, ``/safety/state`` and ``/diagnostics``, the input subscriptions and the
-    ``/stopper/deploy`` and ``/stopper/reset`` services; :meth:`start` serves them and publishes
-    ``stopper_deploy`` 0.0."""
+    """The stopper node's wiring (used by :mod:`wingtunnel.nodes.stopper_supervisor`): the publishers of
+    ``/stopper/command`` (latched), ``/tunnel/speed_request``, ``/safety/state`` and ``/diagnostics``, the
+    input subscriptions and the ``/stopper/deploy`` and ``/stopper/reset`` services; :meth:`start` serves
+    them and publishes ``stopper_deploy`` 0.0."""
 
     TOPICS = ("/stopper/command", "/tunnel/speed_request", "/safety/state", "/diagnostics")
 
@@ -144,111 +152,7 @@ class StopperPorts:
         return summary
 
 
-class StopperNode:
-    def __init__(self, node: Node, params: dict[str, Any]) -> None:
-        self.node = node
-        self.p = params
-        limit, persist = effective_displacement(params)
-        self.logic = StopperLogic(
-            StopperLogicConfig(
-                displacement_limit_m=limit,
-                persistence_samples=persist,
-                monitored_sensors=tuple(params["monitored_sensors"]),
-                speed_down_target_m_s=params["speed_down_target_m_s"],
-            )
-        )
-
-        self.ports = StopperPorts(node, params)
-        self.counts = {"readings": 0, "invalid": 0, "published": 0}
-        # only the monitored sensors are needed (fewer subscriptions, less CPU on a real-time host)
-        sensors = (
-            list(params["monitored_sensors"])
-            or list(params["sensors"])
-            or laser_names(params["model"], params["model_overrides"])
-        )
-        for sensor in sensors:
-            self.ports.subscribe(tp.laser_topic(sensor), self._make_cb(sensor))
-        self.ports.start(self._on_trigger, self._on_reset)
-        self.loop = LoopTimer(round(params["state_period_s"] * 1e9))
-        self._diag_every = max(1, round(params["diagnostics_period_s"] / params["state_period_s"]))
-        self._tick = 0
-        self.timer = node.create_timer(params["state_period_s"], self._on_timer)
-
-    def _make_cb(self, sensor: str) -> Any:
-        def cb(msg: Any) -> None:
-            d = self.logic.on_range(
-                mk.stamp_ns(msg.header), sensor, float(msg.range), float(msg.min_range), float(msg.max_range)
-            )
-            if d is not None:
-                self._deploy(d)
-
-        return cb
-
-    def _on_trigger(self, request: Any, response: Any) -> Any:
-        d = self.logic.manual(self.node.now_ns())
-        if d is not None:
-            self._deploy(d)
-            response.success = True
-            response.message = "stopper deploy commanded"
-        else:
-            response.success = False
-            response.message = "stopper already deployed"
-        return response
-
-    def _on_reset(self, request: Any, response: Any) -> Any:
-        response.success = False
-        response.message = "the v1 stopper logic has no reset (latched); use logic: supervisor"
-        return response
-
-    def _deploy(self, d: DeployDecision) -> None:
-        now = self.node.now_ns()
-        self.ports.command(now, True)
-        self.ports.speed_request(now, self.p["speed_down_target_m_s"])
-        self.counts["published"] += 2
-        self.node.log("warn", f"stopper deploy: {d.cause} {d.sensor} {d.value_m:.4g}")
-        self._publish_state(now)
-
-    def _publish_state(self, now: int) -> None:
-        d = self.logic.decision
-        values: dict[str, object] = {
-            "state": "deployed" if d else "armed",
-            "cause": d.cause if d else "",
-            "sensor": d.sensor if d else "",
-            "deploy_t_s": d.t_ns * 1e-9 if d else "",
-        }
-        self.ports.state(now, values, 1 if d else 0, ("deployed: " + d.cause) if d else "armed")
-
-    def _on_timer(self) -> None:
-        now = self.node.now_ns()
-        if not self.ports.periodic_open(now):
-            return
-        self.loop.begin(now)
-        self._publish_state(now)
-        self._tick += 1
-        if self._tick % self._diag_every == 0:
-            self.ports.diagnostics(now, self.summary())
-        self.loop.end(self.node.now_ns())
-
-    def summary(self) -> dict[str, Any]:
-        d = self.logic.decision
-        out: dict[str, Any] = {
-            "readings": self.logic.readings,
-            "invalid_readings": self.logic.invalid_readings,
-            "deployed": d is not None,
-            "cause": d.cause if d else None,
-            "deploy_t_ns": d.t_ns if d else None,
-        }
-        out.update(self.loop.summary())
-        return out
-
-    def close(self) -> dict[str, Any]:
-        self.timer.cancel()
-        return self.ports.close_summary(self.summary())
-
-
 def setup(node: Node, params: dict[str, Any]) -> Any:
-    if params["logic"] == "supervisor":
-        from wingtunnel.nodes.stopper_supervisor import SupervisorStopperNode
+    from wingtunnel.nodes.stopper_supervisor import SupervisorStopperNode
 
-        return SupervisorStopperNode(node, params)
-    return StopperNode(node, params)
+    return SupervisorStopperNode(node, params)

@@ -17,10 +17,10 @@ controller:
   rate_hz: 500.0
 stopper:
   enabled: true
-  logic: supervisor          # every trigger of docs/safety.md (v1: displacement limit + manual only)
+  logic: supervisor          # every trigger of docs/safety.md (the first version, v1, was retired)
   displacement_limit_m: null # null = the safety default, 0.04 m (lasers' +/-50 mm less deploy growth)
   persistence_samples: null  # null = the safety default, 3 samples
-  monitored_sensors: [tip_le, tip_te]   # v1 logic only: the sensors its displacement limit applies to
+  monitored_sensors: [tip_le, tip_te]   # the lasers the stopper watches, with every trigger
   travel_time_s: 0.1
   speed_down_target_m_s: 0.0
   speed_down_rate_m_s2: 5.0
