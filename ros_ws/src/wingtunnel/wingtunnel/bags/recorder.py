@@ -22,9 +22,7 @@ The samples are written as the CDR bytes that arrived (no decode, no re-encode).
 from __future__ import annotations
 
 import json
-import os
 import signal
-import struct
 import sys
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -33,8 +31,10 @@ from pathlib import Path
 from typing import Any
 
 from wingtunnel.bags.writer import BagWriter, _encoder
+from wingtunnel.msgs.cdr import header_stamp_ns
 from wingtunnel.msgs.topics import LOSSLESS_DEPTH, TopicSpec, all_topics, lossless_qos
 from wingtunnel.msgs.typestore import TYPESTORE
+from wingtunnel.nodes.timing import CpuMeter
 from wingtunnel.transport.port import Backend
 
 __all__ = ["PARAMS_RECORD", "RECORDER_DEPTH", "SESSION_RECORD", "BagRecorder", "TopicCount", "format_counts",
@@ -204,10 +204,8 @@ class BagRecorder:
         writer = self.writer
         now = self.node.now_ns
         track = self._stamps[topic]
-        # every message type of the table with a header has it first: stamp at CDR offset 4 (after the
-        # encapsulation header), int32 sec + uint32 nanosec
+        # every message type of the table with a header has it first (read in place: header_stamp_ns)
         has_header = spec.rate_hz > 0 and _first_field(spec.typename) == "header"
-        unpack = struct.Struct("<iI").unpack_from
 
         def cb(data: bytes | memoryview, source_timestamp_ns: int = 0) -> None:
             if self._closed:
@@ -218,8 +216,7 @@ class BagRecorder:
                 self.errors.setdefault(topic, f"{type(exc).__name__}: {exc}")
                 return
             if has_header and len(data) >= 12:
-                sec, nsec = unpack(data, 4)
-                st = sec * 1_000_000_000 + nsec
+                st = header_stamp_ns(data)
                 if track.first is None:
                     track.first = st
                 track.last = max(track.last, st)
@@ -305,7 +302,7 @@ def record_main(args: Any) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     t_end = None if args.duration_s is None else time.monotonic() + float(args.duration_s)
-    cpu0, wall0 = os.times(), time.monotonic()  # the recorder's own CPU from the end of its set-up
+    cpu = CpuMeter()  # the recorder's own CPU from the end of its set-up
     try:
         while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
             if args.backend == "inproc":
@@ -321,11 +318,8 @@ def record_main(args: Any) -> int:
             backend.shutdown()
         except Exception:  # pragma: no cover - best effort
             pass
-    cpu1, wall = os.times(), time.monotonic() - wall0
-    cpu_s = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
     result = {"bag": str(recorder.bag_dir), "topics": {r.topic: r.recorded for r in rows},
-              "rows": [r.as_dict() for r in rows], "errors": recorder.errors,
-              "cpu_s": cpu_s, "run_wall_s": wall, "cpu_fraction": cpu_s / wall if wall > 0 else 0.0}
+              "rows": [r.as_dict() for r in rows], "errors": recorder.errors, **cpu.figures()}
     if args.json:
         print(json.dumps(result))
     else:

@@ -95,7 +95,6 @@ class _SignalsHeld:
         _sigmask(signal.SIG_SETMASK, self._old)
 
 
-_signals_held = _SignalsHeld
 _NOTHING_HELD = contextlib.nullcontext()
 
 
@@ -223,7 +222,7 @@ class BagWriter:
         pub = log_time_ns if publish_time_ns is None else int(publish_time_ns)
         # Ctrl-C / SIGTERM are held back for the few lines that record one message, so that an interrupt can
         # never leave the MCAP statistics, the chunk and our per-topic counts disagreeing by one message.
-        with self._lock, (_signals_held() if _signals_can_interrupt() else _NOTHING_HELD):
+        with self._lock, (_SignalsHeld() if _signals_can_interrupt() else _NOTHING_HELD):
             self._check_open()
             if topic not in self._channels:
                 self._auto_topic(topic)

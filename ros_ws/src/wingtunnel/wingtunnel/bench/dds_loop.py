@@ -32,7 +32,16 @@ from typing import Any
 from wingtunnel.bench.common import CpuShare, Fixture, ForeignRealtime, load_avg, log
 from wingtunnel.bench.node_probe import PARAMS_ENV, PROBE_DIR_ENV
 
-__all__ = ["bench_dds_loop"]
+__all__ = ["bench_dds_loop", "set_floors"]
+
+
+def set_floors(loop: dict[str, Any], floors: dict[str, float]) -> None:
+    """Put ``floors`` (process -> DDS floor CPU fraction) into a dds loop's result, with each process's CPU
+    over its floor (``cpu_over_floor``, ``cpu_over_floor_max``)."""
+    cpu = loop["cpu_fraction"]
+    loop["cpu_floor_fraction"] = dict(floors)
+    loop["cpu_over_floor"] = {k: cpu[k] / v for k, v in floors.items() if v > 0 and k in cpu}
+    loop["cpu_over_floor_max"] = max(loop["cpu_over_floor"].values(), default=0.0)
 
 
 def _free_port() -> int:
@@ -49,15 +58,13 @@ def _tip_sensors(fx: Fixture) -> list[str]:
 
 def _client_figures(client: Any, summary: dict[str, Any], bag_dir: Path) -> dict[str, Any]:
     """What the Foxglove client got against the bag's stamps of the same topics; the bridge's CPU."""
-    import struct
-
     from wingtunnel.bags.reader import BagReader
     from wingtunnel.bench.foxglove_client import compare_with_published
+    from wingtunnel.msgs.cdr import header_stamp_ns
 
     published: dict[str, list[int]] = {t: [] for t in client.topics}
     for m in BagReader(bag_dir).messages(client.topics):
-        sec, nsec = struct.unpack_from("<iI", m.data, 4)
-        published[m.topic].append(sec * 1_000_000_000 + nsec)
+        published[m.topic].append(header_stamp_ns(m.data))
     cmp = compare_with_published(client.stamps, published)
     fg = summary.get("foxglove") or {}
     missing = [v["missing"] for v in cmp.values()]
@@ -67,7 +74,6 @@ def _client_figures(client: Any, summary: dict[str, Any], bag_dir: Path) -> dict
         "foxglove_missing": (sum(missing) if all(m is not None for m in missing)
                              else sum(len(v) for v in published.values())),
         "foxglove_received": sum(v["received"] for v in cmp.values()),
-        "foxglove_bridge_cpu_fraction": float(fg.get("cpu_fraction") or 0.0),
     }
 
 
@@ -209,10 +215,10 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
                                    if r["published"] is not None)
         if client is not None and bag_dir is not None:
             out.update(_client_figures(client, summary, bag_dir))
+            bridge = out["foxglove_client"]["bridge"]
+            out["cpu_fraction"]["foxglove_bridge"] = float(bridge.get("cpu_fraction") or 0.0)
         if bag_dir is not None:
             shutil.rmtree(bag_dir.parent, ignore_errors=True)
-    if foxglove:
-        out["cpu_fraction"]["foxglove_bridge"] = float(out.get("foxglove_bridge_cpu_fraction", 0.0))
     out["cpu_total_fraction"] = sum(out["cpu_fraction"].values())
     if floor:
         from wingtunnel.bench.dds_floor import floor_fractions, run_floor
@@ -232,11 +238,8 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
                 break
             log(f"dds floor at {rate_hz:g} Hz, attempt {attempt + 1}: failed {failed}")
         out["floor_failures"] = {k: v for k, v in fl.items() if "cpu_fraction" not in v}
-        out["cpu_floor_fraction"] = floor_fractions(fl)
         out["floor"] = fl
-        out["cpu_over_floor"] = {k: out["cpu_fraction"][k] / v for k, v in out["cpu_floor_fraction"].items()
-                                 if v > 0 and k in out["cpu_fraction"]}
-        out["cpu_over_floor_max"] = max(out["cpu_over_floor"].values(), default=0.0)
+        set_floors(out, floor_fractions(fl))
     log(f"dds {rate_hz:g} Hz, {duration_s:g} s (SCHED_FIFO {out['realtime_priority']}): "
         f"jitter p99 {out['jitter_p99_us']:.0f} us, misses "
         f"{misses}/{periods}, latency p99 {out['latency_p99_us']:.0f} us (wall {wall:.1f} s, load "

@@ -3,9 +3,9 @@ keeps every sample's stamp, so the bench can say whether the client got every sa
 
 It speaks the protocol directly (``websockets``, a dev dependency like ``control``): the server's
 ``advertise`` JSON, one ``subscribe`` op, binary message-data frames ``0x01 | uint32 subscription id |
-uint64 log time | CDR payload`` (little endian). The payload is not decoded: a ``sensor_msgs/Range`` CDR
-starts with the 4-byte encapsulation header and then ``header.stamp`` (int32 sec, uint32 nanosec), read in
-place - the client should cost what a viewer costs, not what a decoder costs.
+uint64 log time | CDR payload`` (little endian). The payload is not decoded: the ``header.stamp`` of the
+``sensor_msgs/Range`` is read in place (:func:`~wingtunnel.msgs.cdr.header_stamp_ns`) - the client should
+cost what a viewer costs, not what a decoder costs.
 """
 
 from __future__ import annotations
@@ -18,11 +18,13 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any, cast
 
+from wingtunnel.msgs.cdr import header_stamp_ns
+
 __all__ = ["FoxgloveCounter", "compare_with_published"]
 
 SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
-_FRAME = struct.Struct("<IQ")  # subscription id, log time (after the opcode byte)
-_STAMP = struct.Struct("<iI")  # at payload offset 4: after the opcode (1) + frame header (12) -> byte 17
+_FRAME = struct.Struct("<I")  # subscription id (after the opcode byte; the uint64 log time follows)
+_PAYLOAD = 13  # opcode (1) + subscription id (4) + log time (8)
 
 
 class FoxgloveCounter(threading.Thread):
@@ -36,7 +38,6 @@ class FoxgloveCounter(threading.Thread):
         self.connect_timeout_s = connect_timeout_s
         self.stamps: dict[str, list[int]] = {t: [] for t in self.topics}
         self.error: str | None = None
-        self.subscribed_at: float | None = None
         self._halt = threading.Event()
 
     def stop(self) -> None:
@@ -70,9 +71,8 @@ class FoxgloveCounter(threading.Thread):
                         channels.update({ch["topic"]: int(ch["id"]) for ch in op["channels"]})
             subs = [{"id": i, "channelId": channels[t]} for i, t in enumerate(self.topics)]
             await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-            self.subscribed_at = time.monotonic()
             lists = [self.stamps[t] for t in self.topics]
-            unpack_frame, unpack_stamp = _FRAME.unpack_from, _STAMP.unpack_from
+            unpack_frame = _FRAME.unpack_from
             while not self._halt.is_set():
                 try:
                     frame = await asyncio.wait_for(ws.recv(), 0.5)
@@ -80,10 +80,8 @@ class FoxgloveCounter(threading.Thread):
                     continue
                 except websockets.ConnectionClosed:
                     break
-                if isinstance(frame, bytes) and frame and frame[0] == 0x01 and len(frame) >= 25:
-                    sub_id, _ = unpack_frame(frame, 1)
-                    sec, nsec = unpack_stamp(frame, 17)
-                    lists[sub_id].append(sec * 1_000_000_000 + nsec)
+                if isinstance(frame, bytes) and frame and frame[0] == 0x01 and len(frame) >= _PAYLOAD + 12:
+                    lists[unpack_frame(frame, 1)[0]].append(header_stamp_ns(frame, _PAYLOAD))
 
 
 def compare_with_published(received: Mapping[str, Sequence[int]],

@@ -138,7 +138,7 @@ def format_report(r: dict[str, Any]) -> str:
         if "foxglove_missing" in d:
             lines.append(f"           foxglove client: {d['foxglove_received']} tip laser samples received, "
                          f"{d['foxglove_missing']} missing; bridge "
-                         f"{d.get('foxglove_bridge_cpu_fraction', 0) * 100:.0f} % of a core")
+                         f"{d['cpu_fraction'].get('foxglove_bridge', 0) * 100:.0f} % of a core")
         lines.append(
             f"           transport p50/p99 {d.get('transport_p50_us', 0):.0f}/"
             f"{d.get('transport_p99_us', 0):.0f} us, "

@@ -41,7 +41,7 @@ class BenchPlan:
 def run_bench(quick: bool = False, *, dds: bool = True) -> dict[str, Any]:
     """Run the benchmarks; the result dict (what ``--json`` prints)."""
     from wingtunnel.bench.controller_step import bench_controller_step
-    from wingtunnel.bench.dds_loop import bench_dds_loop
+    from wingtunnel.bench.dds_loop import bench_dds_loop, set_floors
     from wingtunnel.bench.design_speed import bench_design, bench_sweep
     from wingtunnel.bench.goals import evaluate
     from wingtunnel.bench.lockstep import bench_lockstep
@@ -79,10 +79,7 @@ def run_bench(quick: bool = False, *, dds: bool = True) -> dict[str, Any]:
             d = bench_dds_loop(fx, 500.0, plan.dds_duration_s, floor=False, foxglove=True)
             base = loops.get("500", {})
             if base.get("cpu_floor_fraction"):  # the same session's floors (the bridge has none)
-                d["cpu_floor_fraction"] = dict(base["cpu_floor_fraction"])
-                d["cpu_over_floor"] = {k: d["cpu_fraction"][k] / v for k, v in d["cpu_floor_fraction"].items()
-                                       if v > 0 and k in d["cpu_fraction"]}
-                d["cpu_over_floor_max"] = max(d["cpu_over_floor"].values(), default=0.0)
+                set_floors(d, base["cpu_floor_fraction"])
             loops["500_foxglove"] = d
             log(f"foxglove client: {d.get('foxglove_received', 0)} tip laser samples, "
                 f"{d.get('foxglove_missing')} missing")

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import signal
 import sys
 import time
@@ -21,6 +20,7 @@ from typing import Any
 from wingtunnel.errors import WingtunnelError
 from wingtunnel.live.server import DEFAULT_HOST, DEFAULT_PORT, LiveServer
 from wingtunnel.live.tap import attach
+from wingtunnel.nodes.timing import CpuMeter
 
 __all__ = ["build_parser", "main"]
 
@@ -81,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     print(json.dumps({"url": server.url, "port": server.port}), flush=True)
     t_end = None if args.duration_s is None else time.monotonic() + float(args.duration_s)
-    cpu0, wall0 = os.times(), time.monotonic()
+    cpu = CpuMeter()
     try:
         while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
             _spin(backend, 0.1)
@@ -92,8 +92,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             backend.shutdown()
         except Exception:  # pragma: no cover - best effort
             pass
-    cpu1, wall = os.times(), time.monotonic() - wall0
-    cpu_s = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
-    result.update(cpu_s=cpu_s, run_wall_s=wall, cpu_fraction=cpu_s / wall if wall > 0 else 0.0)
+    result.update(cpu.figures())
     print(json.dumps(result), flush=True)
     return 0

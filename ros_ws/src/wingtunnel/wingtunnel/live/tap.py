@@ -30,15 +30,12 @@ class LiveTap:
         self.errors: dict[str, str] = {}
         self._closed = False
         self._subs = []
-        self.raw = False
-        """True when the backend delivers serialized messages (dds raw subscriptions)."""
         raw = getattr(self.node, "create_raw_subscription", None)
         for spec in self.specs:
             server.advertise(spec.name, spec.typename)
             qos = lossless_qos(spec)
             if callable(raw):
                 self._subs.append(raw(spec.typename, spec.name, self._callback(spec, raw=True), qos))
-                self.raw = True
             else:
                 self._subs.append(self.node.create_subscription(spec.typename, spec.name,
                                                                 self._callback(spec), qos))

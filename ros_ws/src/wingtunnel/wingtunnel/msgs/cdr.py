@@ -19,7 +19,7 @@ from rosbags.interfaces import Nodetype
 from wingtunnel.msgs.convert import fields_of
 from wingtunnel.msgs.typestore import TYPESTORE, msg_class
 
-__all__ = ["decoder", "encoder"]
+__all__ = ["decoder", "encoder", "header_stamp_ns"]
 
 _FMT = {"bool": ("?", 1), "byte": ("B", 1), "char": ("B", 1), "int8": ("b", 1), "uint8": ("B", 1),
         "int16": ("h", 2), "uint16": ("H", 2), "int32": ("i", 4), "uint32": ("I", 4),
@@ -29,6 +29,15 @@ _DTYPE = {"bool": "?", "byte": "u1", "char": "u1", "int8": "i1", "uint8": "u1", 
           "float32": "<f4", "float64": "<f8"}
 _ZEROS = [b"\0" * i for i in range(8)]
 _U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+
+
+def header_stamp_ns(data: bytes | bytearray | memoryview, offset: int = 0) -> int:
+    """``header.stamp`` [ns] of a little-endian CDR message whose first field is a ``std_msgs/Header``, read
+    in place (after the 4-byte encapsulation header: int32 sec, uint32 nanosec); ``offset``: where the CDR
+    starts in ``data`` (e.g. inside a Foxglove message frame)."""
+    sec, nsec = _STAMP.unpack_from(data, offset + 4)
+    return int(sec * 1_000_000_000 + nsec)
 
 
 def _ident(typename: str) -> str:

@@ -9,9 +9,28 @@ skipped) or whose work ends after the next deadline. Samples go to preallocated 
 
 from __future__ import annotations
 
+import os
+import time
+
 import numpy as np
 
-__all__ = ["LoopTimer", "Ring"]
+__all__ = ["CpuMeter", "LoopTimer", "Ring"]
+
+
+class CpuMeter:
+    """This process's CPU (user + system) and wall time from the meter's creation: what a process that runs
+    beside the nodes (the bag recorder, the live bridge) reports of itself at its end."""
+
+    __slots__ = ("_cpu0", "_wall0")
+
+    def __init__(self) -> None:
+        self._cpu0, self._wall0 = os.times(), time.monotonic()
+
+    def figures(self) -> dict[str, float]:
+        """``cpu_s``, ``run_wall_s`` and ``cpu_fraction`` (cores) so far."""
+        cpu1, wall = os.times(), time.monotonic() - self._wall0
+        cpu_s = (cpu1.user - self._cpu0.user) + (cpu1.system - self._cpu0.system)
+        return {"cpu_s": cpu_s, "run_wall_s": wall, "cpu_fraction": cpu_s / wall if wall > 0 else 0.0}
 
 
 class Ring:
