@@ -179,3 +179,69 @@ def test_foxglove_client_comparison_counts_missing_and_duplicate_samples() -> No
     assert r["/a"] == {"received": 80, "published_in_window": 81, "missing": 2, "duplicates": 1,
                        "window_s": 0.08}
     assert r["/b"]["received"] == 0 and r["/b"]["missing"] is None
+
+
+def test_foxglove_client_subscribes_again_when_the_server_refuses_a_fresh_channel() -> None:
+    """The Foxglove SDK server can answer a subscribe sent right after a channel's advertise with
+    ``Unknown channel ID`` (seen in 2 of 3 bench runs: the client then got nothing of that topic). A fake
+    server that refuses channel 2 once: the client subscribes to it again and gets both topics."""
+    import asyncio
+    import json
+    import struct
+    import threading
+
+    import websockets
+    from websockets.asyncio.server import serve
+
+    from wingtunnel.bench.foxglove_client import FoxgloveCounter
+    from wingtunnel.msgs.cdr import encoder
+    from wingtunnel.nodes import messages as mk
+
+    topics = {1: "/wing/laser/tip_le", 2: "/wing/laser/tip_te"}
+    enc = encoder("sensor_msgs/msg/Range")
+    refused: list[int] = []
+    ready = threading.Event()
+    port: list[int] = []
+    stop: list[asyncio.Event] = []
+
+    async def handler(ws: websockets.asyncio.server.ServerConnection) -> None:
+        await ws.send(json.dumps({"op": "advertise", "channels": [
+            {"id": cid, "topic": t, "encoding": "cdr", "schemaName": "sensor_msgs/msg/Range",
+             "schemaEncoding": "ros2msg", "schema": ""} for cid, t in topics.items()]}))
+        subscribed: dict[int, int] = {}  # channel -> subscription id
+        async for text in ws:
+            op = json.loads(text)
+            for sub in op["subscriptions"]:
+                if sub["channelId"] == 2 and not refused:
+                    refused.append(2)
+                    status = {"op": "status", "level": 2, "message": "Unknown channel ID: 2"}
+                    await ws.send(json.dumps(status))
+                else:
+                    subscribed[sub["channelId"]] = sub["id"]
+            if len(subscribed) == 2:
+                for k in range(5):
+                    for sid in subscribed.values():
+                        data = enc(mk.range_msg(k * 1_000_000, "laser", 0.1, 0.05, 0.15))
+                        await ws.send(b"\x01" + struct.pack("<IQ", sid, k) + data)
+                await ws.close()
+                return
+
+    async def main() -> None:
+        stop.append(asyncio.Event())
+        async with serve(handler, "127.0.0.1", 0) as server:
+            port.append(next(iter(server.sockets)).getsockname()[1])
+            ready.set()
+            await stop[0].wait()
+
+    loop = asyncio.new_event_loop()
+    th = threading.Thread(target=loop.run_until_complete, args=(main(),), daemon=True)
+    th.start()
+    assert ready.wait(10)
+    client = FoxgloveCounter(f"ws://127.0.0.1:{port[0]}", list(topics.values()), connect_timeout_s=10)
+    client.start()
+    client.join(10)
+    loop.call_soon_threadsafe(stop[0].set)
+    th.join(5)
+    assert client.error is None
+    assert refused == [2] and client.resubscribed == 1
+    assert client.stamps == {t: [k * 1_000_000 for k in range(5)] for t in topics.values()}

@@ -43,3 +43,18 @@ def test_big_endian_input_is_decoded_by_rosbags() -> None:
     big = bytes(TYPESTORE.serialize_cdr(msg, "sensor_msgs/msg/Range", little_endian=False))
     assert big[1] == 0
     assert decoder("sensor_msgs/msg/Range")(big).range == 0.5
+
+
+@pytest.mark.parametrize("n", [0, 1, 64, 65, 300])
+def test_float64_sequences_of_any_length_decode_as_rosbags(n: int) -> None:
+    # short float64 sequences are read with one struct call, long ones with numpy: both as rosbags
+    rng = np.random.default_rng(n)
+    msg = make("sensor_msgs/msg/JointState", name=[f"j{i}" for i in range(n % 7)],
+               position=rng.standard_normal(n), velocity=np.full(n, np.nan), effort=np.zeros(0))
+    data = encoder("sensor_msgs/msg/JointState")(msg)
+    back = decoder("sensor_msgs/msg/JointState")(data)
+    ref = TYPESTORE.deserialize_cdr(data, "sensor_msgs/msg/JointState")
+    for field in ("position", "velocity", "effort"):
+        got, want = getattr(back, field), getattr(ref, field)
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert got.tobytes() == want.tobytes()

@@ -209,7 +209,11 @@ def run_floor(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: S
             break
         time.sleep(0.05)
     time.sleep(settle_s)  # the reverse matches (writers to readers) settle too
-    (workdir / "floor.go").write_text(str(time.monotonic_ns() + 200_000_000), encoding="utf-8")
+    # written whole, then renamed: a role polling for the file never reads it half-written (an empty read
+    # failed every role of one floor attempt)
+    tmp = workdir / "floor.go.tmp"
+    tmp.write_text(str(time.monotonic_ns() + 200_000_000), encoding="utf-8")
+    os.replace(tmp, workdir / "floor.go")
     limit = duration_s + 60.0
     results: dict[str, Any] = {}
     for role, p in procs.items():

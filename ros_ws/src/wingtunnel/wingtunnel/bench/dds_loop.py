@@ -69,7 +69,8 @@ def _client_figures(client: Any, summary: dict[str, Any], bag_dir: Path) -> dict
     fg = summary.get("foxglove") or {}
     missing = [v["missing"] for v in cmp.values()]
     return {
-        "foxglove_client": {"topics": cmp, "error": client.error, "bridge": fg},
+        "foxglove_client": {"topics": cmp, "error": client.error, "bridge": fg,
+                            "server_status": list(client.server_status), "resubscribed": client.resubscribed},
         # every sample in the client's window, on every topic; a client that got nothing counts as all lost
         "foxglove_missing": (sum(missing) if all(m is not None for m in missing)
                              else sum(len(v) for v in published.values())),

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import re
 import struct
 import threading
 import time
@@ -25,6 +26,7 @@ __all__ = ["FoxgloveCounter", "compare_with_published"]
 SUBPROTOCOLS = ["foxglove.websocket.v1", "foxglove.sdk.v1"]
 _FRAME = struct.Struct("<I")  # subscription id (after the opcode byte; the uint64 log time follows)
 _PAYLOAD = 13  # opcode (1) + subscription id (4) + log time (8)
+_UNKNOWN_CHANNEL = re.compile(r"Unknown channel ID: (\d+)")
 
 
 class FoxgloveCounter(threading.Thread):
@@ -38,6 +40,8 @@ class FoxgloveCounter(threading.Thread):
         self.connect_timeout_s = connect_timeout_s
         self.stamps: dict[str, list[int]] = {t: [] for t in self.topics}
         self.error: str | None = None
+        self.server_status: list[str] = []  # the server's status messages (e.g. a refused subscription)
+        self.resubscribed = 0
         self._halt = threading.Event()
 
     def stop(self) -> None:
@@ -70,6 +74,7 @@ class FoxgloveCounter(threading.Thread):
                     if op.get("op") == "advertise":
                         channels.update({ch["topic"]: int(ch["id"]) for ch in op["channels"]})
             subs = [{"id": i, "channelId": channels[t]} for i, t in enumerate(self.topics)]
+            by_channel = {s["channelId"]: s for s in subs}
             await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
             lists = [self.stamps[t] for t in self.topics]
             unpack_frame = _FRAME.unpack_from
@@ -82,6 +87,20 @@ class FoxgloveCounter(threading.Thread):
                     break
                 if isinstance(frame, bytes) and frame and frame[0] == 0x01 and len(frame) >= _PAYLOAD + 12:
                     lists[unpack_frame(frame, 1)[0]].append(header_stamp_ns(frame, _PAYLOAD))
+                elif isinstance(frame, str):
+                    op = json.loads(frame)
+                    if op.get("op") != "status":
+                        continue
+                    if len(self.server_status) < 20:
+                        self.server_status.append(str(op.get("message", ""))[:200])
+                    # the SDK server can refuse a subscription sent right after the channel's advertise
+                    # ("Unknown channel ID: 2", seen in 2 of 3 bench runs): subscribe to it again
+                    refused = _UNKNOWN_CHANNEL.search(str(op.get("message", "")))
+                    sub = by_channel.get(int(refused.group(1))) if refused else None
+                    if sub is not None and self.resubscribed < 50:
+                        self.resubscribed += 1
+                        await asyncio.sleep(0.02)
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [sub]}))
 
 
 def compare_with_published(received: Mapping[str, Sequence[int]],

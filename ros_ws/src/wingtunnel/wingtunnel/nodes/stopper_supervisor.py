@@ -121,13 +121,15 @@ class SupervisorStopperNode:
         m, t_s, present = self._m, self._t_s, self._present
         n = len(self.sensors)
         isfinite = math.isfinite
+        now_ns = self.node.now_ns
+        step = self._step_inputs_now  # run_over is checked first
 
         def cb(msg: Any) -> None:
             if self.run_over:
                 return
             self.readings += 1
             if present[i]:  # this sensor's next sample before the set was complete: step with what is in
-                self._step(self._now_s())
+                step(now_ns() * 1e-9)
             r = float(msg.range)
             # displacement (safety.supervisor.displacement_from_range): +/-inf and nan pass through
             m[i] = r - 0.5 * (float(msg.min_range) + float(msg.max_range)) if isfinite(r) else r
@@ -141,7 +143,7 @@ class SupervisorStopperNode:
             present[i] = True
             self._n_present += 1
             if self._n_present == n:
-                self._step(self._now_s())
+                step(now_ns() * 1e-9)
 
         return cb
 
@@ -232,6 +234,9 @@ class SupervisorStopperNode:
         return response
 
     def _handle(self, out: Any) -> None:
+        if (out.deploy == self._deployed and not out.new_events
+                and (self._speed_sent or not out.speed_down or out.speed_request_m_s is None)):
+            return  # nothing changed (almost every step)
         now = self.node.now_ns()
         if out.deploy and not self._deployed:
             self._deployed = True

@@ -30,6 +30,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.linalg import _umath_linalg
+
+_solve1 = _umath_linalg.solve1
+_eigvals = _umath_linalg.eigvals
 
 __all__ = ["ArDampingEstimator", "DcBlocker", "Decimator", "EnvelopeEstimator", "GrowthMonitor"]
 
@@ -189,7 +193,7 @@ class ArDampingEstimator:
         lam = self.lam
         if self._fill >= p:
             phi = self._hist[self._w : self._w + p]  # y_{k-1} ... y_{k-p}
-            np.outer(phi, phi, out=self._tmp)
+            np.multiply(phi[:, None], phi, out=self._tmp)  # np.outer, without its Python wrapper
             self._R *= lam
             self._R += self._tmp
             np.multiply(phi, y, out=self._tmpv)
@@ -207,13 +211,18 @@ class ArDampingEstimator:
     def coefficients(self) -> np.ndarray:
         """Current AR coefficients ``theta`` (``y_k = sum theta_j y_{k-j}``), a new array."""
         R = self._R
-        ridge = 1e-10 * (float(np.trace(R)) / self.p + 1e-300)
-        return np.linalg.solve(R + ridge * self._eye, self._r)
+        ridge = 1e-10 * (float(R.trace()) / self.p + 1e-300)
+        # np.linalg.solve's own kernel (the same LAPACK call, same result) without its Python checks: the
+        # fit runs 50 times a second per monitored sensor
+        theta = _solve1(R + ridge * self._eye, self._r, signature="dd->d")
+        if not math.isfinite(theta.sum()):  # singular or non-finite: np.linalg.solve says so (raises)
+            return np.linalg.solve(R + ridge * self._eye, self._r)
+        return theta
 
     def poles(self) -> np.ndarray:
         """Continuous-time poles ``s`` [1/s] of the current AR model (complex, upper half plane only)."""
         self._companion[0, :] = self.coefficients()
-        z = np.linalg.eigvals(self._companion)
+        z = _eigvals(self._companion, signature="d->D")  # np.linalg.eigvals's kernel (complex result)
         z = z[(z.imag > 0) & (np.abs(z) > 1e-12)]
         return np.log(z) * self.fs_hz
 
