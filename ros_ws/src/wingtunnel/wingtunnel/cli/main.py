@@ -37,6 +37,7 @@ COMMANDS: dict[str, str] = {
     "report": "report",
     "safety-batch": "safety_batch",
     "stopper": "stopper",
+    "security": "security",
 }
 
 

@@ -1,0 +1,51 @@
+"""``wingtunnel security create-keystore DIR`` / ``create-enclave DIR ENCLAVE``: SROS2-layout keystores.
+
+The enclaves are the session's (``/wingtunnel/plant_sim``, ``controller``, ``stopper``, ``recorder``,
+``live``, ``operator``; ``all`` makes every one), each with the permissions of
+:mod:`wingtunnel.security.policy`. See docs/security.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "DDS Security keystores (SROS2 layout): create-keystore DIR, create-enclave DIR ENCLAVE|all, check DIR"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    ks = sub.add_parser("create-keystore", help="a new keystore: CA, governance")
+    ks.add_argument("dir", help="new or empty directory")
+    en = sub.add_parser("create-enclave", help="key, certificate and permissions of one enclave")
+    en.add_argument("dir", help="the keystore")
+    en.add_argument("enclave",
+                    help="/wingtunnel/<plant_sim|controller|stopper|recorder|live|operator>, or all")
+    ck = sub.add_parser("check", help="would the enclaves start? one line naming the file when not")
+    ck.add_argument("dir", help="the keystore")
+    ck.add_argument("enclave", nargs="?", default="all", help="one enclave, or all (default)")
+    for q in (ks, en):
+        q.add_argument("--valid-days", type=float, default=3650.0, help="certificate validity (default 3650)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from wingtunnel.errors import ConfigError
+    from wingtunnel.security import keystore
+
+    if args.action == "check":
+        from wingtunnel.security.check import check_enclave
+
+        for name in keystore.all_enclaves() if args.enclave == "all" else [args.enclave]:
+            print(f"enclave {name}: ok ({check_enclave(args.dir, name)})")
+        return 0
+    if not args.valid_days > 0:
+        raise ConfigError(f"--valid-days: expected a number > 0, got {args.valid_days}")
+    if args.action == "create-keystore":
+        path = keystore.create_keystore(args.dir, valid_days=args.valid_days)
+        print(f"keystore {path}: CA and governance created; next: wingtunnel security create-enclave "
+              f"{path} all")
+        return 0
+    names = keystore.all_enclaves() if args.enclave == "all" else [args.enclave]
+    for name in names:
+        d = keystore.create_enclave(args.dir, name, valid_days=args.valid_days)
+        print(f"enclave {name}: {d}")
+    return 0
