@@ -173,3 +173,53 @@ def test_cli_makes_a_keystore_that_checks(tmp_path: Path) -> None:
                            text=True, timeout=60)
         assert r.returncode == 0, r.stderr
     assert r.stdout.count(": ok (") == len(ENCLAVES)
+
+
+def test_governance_authenticates_controls_access_and_encrypts_data(keystore: Path) -> None:
+    root = ET.parse(keystore / "enclaves/governance.xml").getroot()
+    rule = root.find("domain_access_rules/domain_rule")
+    assert rule is not None
+    assert rule.findtext("allow_unauthenticated_participants") == "false"
+    assert rule.findtext("enable_join_access_control") == "true"
+    assert rule.findtext("discovery_protection_kind") == "ENCRYPT"
+    assert rule.findtext("liveliness_protection_kind") == "ENCRYPT"
+    assert rule.findtext("domains/id_range/min") == "0" and rule.findtext("domains/id_range/max") == "230"
+    topic = rule.find("topic_access_rules/topic_rule")
+    assert topic is not None and topic.findtext("topic_expression") == "*"
+    for tag in ("enable_read_access_control", "enable_write_access_control", "enable_discovery_protection"):
+        assert topic.findtext(tag) == "true", tag
+    assert topic.findtext("data_protection_kind") == "ENCRYPT"
+
+
+def test_a_secure_session_is_checked_before_anything_starts(keystore: Path, tmp_path: Path) -> None:
+    from wingtunnel.security.session import ENCLAVE_OF, enclave_env, preflight
+
+    procs = list(ENCLAVE_OF)
+    assert preflight(str(keystore), {"backend": "rclpy"}, procs) == keystore.resolve()
+    with pytest.raises(ConfigError, match=r"session\.backend: 'dds' cannot run a secure session"):
+        preflight(str(keystore), {"backend": "dds"}, procs)
+    with pytest.raises(ConfigError, match=r"session\.dds\.stopper_backend: 'dds' cannot"):
+        preflight(str(keystore), {"backend": "rclpy", "dds.stopper_backend": "dds"}, procs)
+    with pytest.raises(ConfigError, match=r"session\.security\.keystore: .* is not a directory"):
+        preflight(str(tmp_path / "nope"), {"backend": "rclpy"}, procs)
+    bad = tmp_path / "ks"
+    shutil.copytree(keystore, bad, symlinks=True)
+    (enclave_dir(bad, "/wingtunnel/recorder") / "cert.pem").unlink()
+    with pytest.raises(ConfigError, match=r"recorder/cert\.pem: missing"):
+        preflight(str(bad), {"backend": "rclpy"}, procs)
+    env = enclave_env(keystore, "stopper")
+    assert env == {"ROS_SECURITY_ENABLE": "true", "ROS_SECURITY_STRATEGY": "Enforce",
+                   "ROS_SECURITY_KEYSTORE": str(keystore),
+                   "ROS_SECURITY_ENCLAVE_OVERRIDE": "/wingtunnel/stopper"}
+
+
+@pytest.mark.parametrize("backend", ["dds", "inproc"])
+def test_session_secure_on_a_backend_without_security_is_a_one_line_error(keystore: Path,
+                                                                          backend: str) -> None:
+    r = subprocess.run([sys.executable, "-m", "wingtunnel", "session", "--backend", backend, "--secure",
+                        str(keystore), "--duration-s", "1", "--no-bag"], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    want = ("session.backend: 'dds' cannot run a secure session" if backend == "dds" else
+            "session.security.keystore: a secure session needs the rclpy backend, not inproc")
+    assert want in r.stderr

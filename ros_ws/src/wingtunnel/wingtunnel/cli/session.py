@@ -53,6 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="live view: serve the session to Foxglove on ws://HOST:PORT (default 8765)",
     )
     p.add_argument("--foxglove-host", default="127.0.0.1", help="live view address (loopback by default)")
+    p.add_argument("--secure", default=None, metavar="KEYSTORE",
+                   help="DDS Security: every process in its enclave of KEYSTORE, enforced (rclpy backend)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
@@ -101,6 +103,8 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
         bag["enabled"] = False
     if bag:
         o["bag"] = bag
+    if args.secure is not None:
+        o["security"] = {"keystore": args.secure}
     return o
 
 

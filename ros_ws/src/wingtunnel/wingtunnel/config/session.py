@@ -111,6 +111,12 @@ DDS_FIELDS: tuple[Field, ...] = (
     ),
 )
 
+SECURITY_FIELDS: tuple[Field, ...] = (
+    Field("keystore", str, "",
+          doc="DDS Security keystore (wingtunnel security create-keystore): every process "
+          "of the session runs in its enclave /wingtunnel/<name>, enforced ('' = no security)"),
+)
+
 SUPPRESSION_FIELDS: tuple[Field, ...] = (
     Field(
         "settle_s",
@@ -156,6 +162,7 @@ SESSION_SCHEMA: tuple[Field, ...] = (
     Field("plant", "dict", None, fields=PLANT_FIELDS),
     Field("bag", "dict", None, fields=BAG_FIELDS),
     Field("dds", "dict", None, fields=DDS_FIELDS),
+    Field("security", "dict", None, fields=SECURITY_FIELDS, doc="secure session (docs/security.md)"),
     Field("suppression", "dict", None, fields=SUPPRESSION_FIELDS, doc="measured vs predicted suppression"),
 )
 

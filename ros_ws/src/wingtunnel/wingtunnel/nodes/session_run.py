@@ -229,6 +229,9 @@ def run_session(
             if not rclpy_available():
                 raise ConfigError(f"session.{key}: rclpy does not import here (source a ROS 2 Jazzy setup); "
                                   "use dds or inproc")
+    if cfg["security"]["keystore"] and backend == "inproc":
+        raise ConfigError("session.security.keystore: a secure session needs the rclpy backend, not inproc "
+                          "(one process: nothing goes on a network)")
     sensors = model_sensor_names(cfg)
     params = node_parameters(cfg, sensors)
     params["controller"]["sensors"] = [] if params["controller"]["compensator"] != "lqg" else sensors
@@ -406,8 +409,27 @@ def _run_processes(
     command: Callable[..., list[str]] | None = None,
 ) -> dict[str, Any]:
     command = command or node_command  # module global: monkeypatching it still works
+    keystore: Path | None = None
+    if cfg["security"]["keystore"]:
+        from wingtunnel.security.session import preflight
+
+        backends = {"backend": backend, **{f"dds.{n}_backend": cfg["dds"][f"{n}_backend"]
+                                           for n in ("plant_sim", "controller", "stopper")
+                                           if cfg["dds"][f"{n}_backend"]}}
+        names = ["plant_sim", "controller"] + (["stopper"] if cfg["stopper"]["enabled"] else [])
+        keystore = preflight(cfg["security"]["keystore"], backends,
+                             names + (["recorder"] if bag is not None else []) + (["live"] if live else []))
     domain = cfg["dds"]["domain_id"] if cfg["dds"]["domain_id"] is not None else free_domain_id()
     env = session_env(domain)
+
+    def env_of(process: str) -> dict[str, str]:
+        """The process's environment: the session's, in its enclave when the session is secure."""
+        if keystore is None:
+            return env
+        from wingtunnel.security.session import enclave_env
+
+        return {**env, **enclave_env(keystore, process)}
+
     print(f"wingtunnel session: {backend} domain {domain} (manual deploy / reset: wingtunnel stopper "
           f"deploy|reset --domain-id {domain})", file=sys.stderr)
     start_timeout = cfg["dds"]["start_timeout_s"]
@@ -440,7 +462,9 @@ def _run_processes(
                     "record",
                     str(bag),
                     "--backend",
-                    "dds",  # also for rclpy sessions: the recorder speaks the rmw_cyclonedds wire format
+                    # also for rclpy sessions: the recorder speaks the rmw_cyclonedds wire format; a secure
+                    # session's recorder is an rclpy process in its enclave (the dds backend has no security)
+                    "dds" if keystore is None else "rclpy",
                     "--json",
                     "--sensors",
                     *sensors,
@@ -448,7 +472,8 @@ def _run_processes(
                     *(f"{n}={tmpd / f'{n}.params.json'}" for n in order),
                 ]
                 rec = subprocess.Popen(
-                    cmd, env=env, stdout=subprocess.PIPE, stderr=(tmpd / "bag_recorder.log").open("wb")
+                    cmd, env=env_of("recorder"), stdout=subprocess.PIPE,
+                    stderr=(tmpd / "bag_recorder.log").open("wb")
                 )
                 make_realtime(max(0, rt_prio - 5), pid=rec.pid)  # the recorder: just below the nodes
             if live is not None:  # Foxglove bridge process, like the recorder
@@ -466,7 +491,7 @@ def _run_processes(
                     *sensors,
                 ]
                 bridge = subprocess.Popen(
-                    cmd, env=env, stdout=subprocess.PIPE, stderr=(tmpd / "foxglove.log").open("wb")
+                    cmd, env=env_of("live"), stdout=subprocess.PIPE, stderr=(tmpd / "foxglove.log").open("wb")
                 )
                 line = bridge.stdout.readline().decode() if bridge.stdout else ""
                 try:
@@ -478,7 +503,7 @@ def _run_processes(
                 procs[name] = subprocess.Popen(
                     command(name, cfg["dds"][f"{name}_backend"] or backend, pf, tmpd / f"{name}.summary.json",
                             rt_prio),
-                    env=env,
+                    env=env_of(name),
                     stdout=subprocess.DEVNULL,
                     stderr=(tmpd / f"{name}.log").open("wb"),
                 )
@@ -537,6 +562,8 @@ def _run_processes(
         result["recorder"] = recorder_figures
     if foxglove is not None:
         result["foxglove"] = foxglove
+    if keystore is not None:
+        result["security"] = {"keystore": str(keystore), "strategy": "Enforce"}
     return result
 
 

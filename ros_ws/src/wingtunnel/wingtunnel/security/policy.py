@@ -107,20 +107,23 @@ def _text(root: ET.Element) -> bytes:
 
 
 def governance_xml() -> bytes:
-    """The governance document (SROS2's default rules: authenticated participants only, join access control,
-    discovery and liveliness encrypted, every topic with read/write access control and encrypted data)."""
+    """The governance document: authenticated participants only, join access control, discovery and
+    liveliness encrypted, every topic with read and write access control and its data encrypted (AES-GCM:
+    confidential and authenticated). Unlike SROS2's default, RTPS messages are not signed and submessage
+    metadata is not encrypted: on this 2-vCPU machine those per-packet operations made a default session's
+    recorder lose 4-8 % of the bag (0.1-0.3 % without them; docs/security.md)."""
     root = _document("governance")
     rule = ET.SubElement(ET.SubElement(root, "domain_access_rules"), "domain_rule")
     _domains(rule)
     for tag, value in (("allow_unauthenticated_participants", "false"),
                        ("enable_join_access_control", "true"),
                        ("discovery_protection_kind", "ENCRYPT"), ("liveliness_protection_kind", "ENCRYPT"),
-                       ("rtps_protection_kind", "SIGN")):
+                       ("rtps_protection_kind", "NONE")):
         ET.SubElement(rule, tag).text = value
     topic = ET.SubElement(ET.SubElement(rule, "topic_access_rules"), "topic_rule")
     for tag, value in (("topic_expression", "*"), ("enable_discovery_protection", "true"),
                        ("enable_liveliness_protection", "true"), ("enable_read_access_control", "true"),
-                       ("enable_write_access_control", "true"), ("metadata_protection_kind", "ENCRYPT"),
+                       ("enable_write_access_control", "true"), ("metadata_protection_kind", "NONE"),
                        ("data_protection_kind", "ENCRYPT")):
         ET.SubElement(topic, tag).text = value
     return _text(root)

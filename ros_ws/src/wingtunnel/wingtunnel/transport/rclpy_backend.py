@@ -277,6 +277,23 @@ class RclpyNode:
         self._backend._entities_changed()
         return holder
 
+    def create_raw_subscription(self, typename: str, topic: str, callback: Callable[[bytes, int], None],
+                                qos: QoS = RELIABLE_QOS) -> RclpySubscription:
+        """Subscribe without decoding: ``callback(cdr_bytes, source_timestamp_ns)`` per sample, the bytes as
+        rmw delivered them (the bag recorder writes them as they came, as rosbag2 does)."""
+        holder = RclpySubscription(topic, typename)
+
+        def _take(taken: tuple[bytes, dict[str, int]]) -> None:  # (message, message_info) of a raw take
+            holder.count += 1
+            callback(taken[0], int(taken[1].get("source_timestamp", 0)))
+
+        holder.sub = self.ros.create_subscription(ros_class(typename), topic, lambda _raw: None,
+                                                  _qos_profile(qos), raw=True)
+        holder.sub._wingtunnel_take = _take  # the loop hands it the whole take
+        holder.topic = holder.sub.topic_name
+        self._backend._entities_changed()
+        return holder
+
     def create_timer(self, period_s: float, callback: Callable[[], None], *,
                      first_due_ns: int | None = None) -> RclpyTimer | PeriodicTimer:
         period_ns = timer_period_ns(period_s)
@@ -405,8 +422,9 @@ class RclpyBackend:
         self._guard = rclpy_implementation.GuardCondition(self.context.handle)
         self._loop = DeadlineLoop(self._wait, self._housekeeping)
         self._wait_set: Any = None
-        self._subs: list[tuple[Any, Any, bool, Callable[[Any], None]]] = []  # (handle, type, raw, callback)
-        self._by_pointer: dict[int, tuple[Any, Any, bool, Callable[[Any], None]]] = {}
+        # (handle, type, raw, callback, whole): ``whole`` callbacks get the (message, info) pair of the take
+        self._subs: list[tuple[Any, Any, bool, Callable[[Any], None], bool]] = []
+        self._by_pointer: dict[int, tuple[Any, Any, bool, Callable[[Any], None], bool]] = {}
         self._srv_handles: list[Any] = []
         self._cli_handles: list[Any] = []
 
@@ -428,16 +446,19 @@ class RclpyBackend:
         self._wait_set = None  # rebuilt by the next wait
 
     def _build_wait_set(self) -> Any:
-        subs: list[tuple[Any, Any, bool, Callable[[Any], None]]] = []
+        subs: list[tuple[Any, Any, bool, Callable[[Any], None], bool]] = []
         srvs: list[Any] = []
         clis: list[Any] = []
         for node in self.nodes:
             # ours are raw (bytes to our decoder); any other keeps its own setting
-            subs.extend((s.handle, s.msg_type, s.raw, s.callback) for s in node.ros.subscriptions)
+            # a raw subscription of ours takes the whole (message, info) pair (for its source timestamp)
+            for s in node.ros.subscriptions:
+                whole = getattr(s, "_wingtunnel_take", None)
+                subs.append((s.handle, s.msg_type, s.raw, whole or s.callback, whole is not None))
             srvs.extend(s.handle for s in node.ros.services)
             clis.extend(c.handle for c in node.ros.clients)
         self._subs, self._srv_handles, self._cli_handles = subs, srvs, clis
-        self._by_pointer = {h.pointer: (h, t, raw, cb) for h, t, raw, cb in subs}
+        self._by_pointer = {e[0].pointer: e for e in subs}
         self._wait_set = self._rclpy.WaitSet(len(subs), 1, 0, len(clis), len(srvs), 0, self.context.handle)
         return self._wait_set
 
@@ -446,7 +467,7 @@ class RclpyBackend:
         their callbacks) and hand ready services and clients to the executor. Returns the samples taken."""
         ws = self._wait_set if self._wait_set is not None else self._build_wait_set()
         ws.clear_entities()
-        for h, _t, _raw, _cb in self._subs:
+        for h, *_ in self._subs:
             ws.add_subscription(h)
         for h in self._srv_handles:
             ws.add_service(h)
@@ -457,9 +478,9 @@ class RclpyBackend:
         n = 0
         by_pointer = self._by_pointer
         for ptr in ws.get_ready_entities("subscription"):
-            h, msg_type, raw, callback = by_pointer[ptr]
+            h, msg_type, raw, callback, whole = by_pointer[ptr]
             while (taken := h.take_message(msg_type, raw)) is not None:
-                callback(taken[0])
+                callback(taken if whole else taken[0])
                 n += 1
         if (self._srv_handles and ws.get_ready_entities("service")) or (
                 self._cli_handles and ws.get_ready_entities("client")):
