@@ -20,8 +20,7 @@ from pathlib import Path
 import pytest
 from test_security_rclpy import PROBE, _env, _security_plugins
 
-from wingtunnel.security.keystore import create_enclave, create_keystore
-from wingtunnel.security.policy import ENCLAVES
+from wingtunnel.security.keystore import create_session_keystore
 from wingtunnel.transport import rclpy_available
 
 pytestmark = [pytest.mark.rclpy, pytest.mark.dds, pytest.mark.slow,
@@ -51,9 +50,7 @@ def test_secure_session_records_everything_and_outsiders_get_nothing(ros_env: di
                                                                      tmp_path: Path, secure: bool) -> None:
     """``open-control``: the same session without ``--secure``, where the outsiders must succeed (so the
     checks below can see an outsider at all)."""
-    ks = create_keystore(tmp_path / "keystore")
-    for enclave in ENCLAVES:
-        create_enclave(ks, enclave)
+    ks = create_session_keystore(tmp_path / "keystore")
     session_file = tmp_path / "session.yaml"
     session_file.write_text(f"dds:\n  domain_id: {domain_id}\n", encoding="utf-8")
     bag, outside = tmp_path / "bag", tmp_path / "outside"

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from wingtunnel.security.keystore import create_enclave, create_keystore, enclave_dir
+from wingtunnel.security.keystore import create_session_keystore, enclave_dir
 from wingtunnel.security.policy import ENCLAVES
 from wingtunnel.transport import rclpy_available
 
@@ -37,10 +37,7 @@ PROBE = Path(__file__).with_name("secure_probe.py")
 
 @pytest.fixture(scope="module")
 def keystore(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    ks = create_keystore(tmp_path_factory.mktemp("sec") / "keystore")
-    for enclave in ENCLAVES:
-        create_enclave(ks, enclave)
-    return ks
+    return create_session_keystore(tmp_path_factory.mktemp("sec") / "keystore")
 
 
 def _env(base: dict[str, str], keystore: Path | None, enclave: str | None) -> dict[str, str]:

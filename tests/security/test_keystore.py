@@ -16,7 +16,7 @@ import pytest
 from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import topics as tp
 from wingtunnel.security.check import check_enclave
-from wingtunnel.security.keystore import create_enclave, create_keystore, enclave_dir
+from wingtunnel.security.keystore import create_enclave, create_keystore, create_session_keystore, enclave_dir
 from wingtunnel.security.policy import ENCLAVES
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl command")
@@ -26,10 +26,7 @@ NODES = ("plant_sim", "controller", "stopper")
 
 @pytest.fixture(scope="module")
 def keystore(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    ks = create_keystore(tmp_path_factory.mktemp("ks") / "keystore")
-    for enclave in ENCLAVES:
-        create_enclave(ks, enclave)
-    return ks
+    return create_session_keystore(tmp_path_factory.mktemp("ks") / "keystore")
 
 
 def _openssl(*args: str) -> subprocess.CompletedProcess[bytes]:

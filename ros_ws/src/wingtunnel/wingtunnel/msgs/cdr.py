@@ -175,13 +175,30 @@ class _Gen:
         run.__init__()  # type: ignore[misc]
 
     def _dec_fixed(self, lines: list[str], run: _Run, al: _Align, fmt: str, size: int, var: str) -> None:
+        self._fixed(lines, run, al, fmt, size, var, encode=False)
+
+    @staticmethod
+    def _align_code(size: int, pad: int | None, encode: bool) -> list[str]:
+        """Code that pads the stream to ``size``: ``pad`` bytes when known statically, else at run time."""
+        if pad is None:
+            if encode:
+                return [f"r = (len(out) - 4) % {size}", f"if r: out += _ZEROS[{size} - r]"]
+            return [f"r = (p - 4) % {size}", f"if r: p += {size} - r"]
+        if pad:
+            return [f"out += _ZEROS[{pad}]"] if encode else [f"p += {pad}"]
+        return []
+
+    def _fixed(self, lines: list[str], run: _Run, al: _Align, fmt: str, size: int, item: str, *,
+               encode: bool) -> None:
+        """Add one fixed-size field to ``run``: its padding statically when the alignment is known, else
+        flush the run and align at run time first."""
         pad = al.pad(size)
         if pad is None:
-            self._flush_dec(lines, run)
-            lines += [f"r = (p - 4) % {size}", f"if r: p += {size} - r"]
+            (self._flush_enc if encode else self._flush_dec)(lines, run)
+            lines += self._align_code(size, None, encode)
             al.aligned(size)
             pad = 0
-        run.add(pad, fmt, size, var)
+        run.add(pad, fmt, size, item)
         al.advance(pad + size)
 
     def _dec_type(self, typename: str, lines: list[str], run: _Run, al: _Align) -> str:
@@ -218,13 +235,7 @@ class _Gen:
         if sub[0] == Nodetype.BASE and sub[1][0] in _FMT:
             prim = sub[1][0]
             size = _FMT[prim][1]
-            body: list[str] = []
-            if size > 1:
-                pad = al.pad(size)
-                if pad is None:
-                    body = [f"r = (p - 4) % {size}", f"if r: p += {size} - r"]
-                elif pad:
-                    body = [f"p += {pad}"]
+            body = self._align_code(size, al.pad(size), False) if size > 1 else []
             if kind == Nodetype.SEQUENCE and body:
                 lines.append(f"if {cnt}:")
                 lines.extend("    " + ln for ln in body)
@@ -265,14 +276,7 @@ class _Gen:
         run.__init__()  # type: ignore[misc]
 
     def _enc_fixed(self, lines: list[str], run: _Run, al: _Align, fmt: str, size: int, expr: str) -> None:
-        pad = al.pad(size)
-        if pad is None:
-            self._flush_enc(lines, run)
-            lines += [f"r = (len(out) - 4) % {size}", f"if r: out += _ZEROS[{size} - r]"]
-            al.aligned(size)
-            pad = 0
-        run.add(pad, fmt, size, expr)
-        al.advance(pad + size)
+        self._fixed(lines, run, al, fmt, size, expr, encode=True)
 
     def _enc_type(self, typename: str, expr: str, lines: list[str], run: _Run, al: _Align) -> None:
         for name, (kind, rest) in fields_of(typename):
@@ -307,13 +311,7 @@ class _Gen:
         if sub[0] == Nodetype.BASE and sub[1][0] in _FMT:
             prim = sub[1][0]
             size = _FMT[prim][1]
-            body: list[str] = []
-            if size > 1:
-                pad = al.pad(size)
-                if pad is None:
-                    body = [f"r = (len(out) - 4) % {size}", f"if r: out += _ZEROS[{size} - r]"]
-                elif pad:
-                    body = [f"out += _ZEROS[{pad}]"]
+            body = self._align_code(size, al.pad(size), True) if size > 1 else []
             body.append(f"out += np.asarray({seq}, dtype='{_DTYPE[prim]}').tobytes()")
             if kind == Nodetype.SEQUENCE:
                 lines.append(f"if len({seq}):")

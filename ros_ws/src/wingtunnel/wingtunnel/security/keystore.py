@@ -25,8 +25,8 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.security import pki
 from wingtunnel.security.policy import ENCLAVES, enclave_grant, governance_xml, permissions_xml
 
-__all__ = ["CA_COMMON_NAME", "all_enclaves", "create_enclave", "create_keystore", "enclave_dir",
-           "is_keystore"]
+__all__ = ["CA_COMMON_NAME", "all_enclaves", "create_enclave", "create_keystore", "create_session_keystore",
+           "enclave_dir", "is_keystore"]
 
 CA_COMMON_NAME = "wingtunnel keystore CA"
 _PUBLIC, _PRIVATE, _ENCLAVES = "public", "private", "enclaves"
@@ -106,3 +106,11 @@ def create_enclave(keystore: Path | str, enclave: str, *, valid_days: float = 36
 def all_enclaves() -> list[str]:
     """Every session enclave (``create-enclave DIR all``)."""
     return list(ENCLAVES)
+
+
+def create_session_keystore(path: Path | str, *, valid_days: float = 3650.0) -> Path:
+    """A new keystore at ``path`` with every session enclave (``create-keystore``, ``create-enclave all``)."""
+    ks = create_keystore(path, valid_days=valid_days)
+    for enclave in all_enclaves():
+        create_enclave(ks, enclave, valid_days=valid_days)
+    return ks
