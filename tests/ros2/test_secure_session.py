@@ -11,7 +11,6 @@ ROS environment's Cyclone has no security plugins (CI)."""
 from __future__ import annotations
 
 import json
-import math
 import subprocess
 import sys
 import time
@@ -79,15 +78,14 @@ def test_secure_session_records_everything_and_outsiders_get_nothing(ros_env: di
     assert json.loads(intruder.stdout.strip().splitlines()[-1])["sent"] > 0
     plant = summary["nodes"]["plant_sim"]
     published = {row["topic"]: row["published"] for row in summary["topics"]}
-    # the session's own bag, read back by rosbags. Open: every message its processes published (and the
-    # intruder's commands). Secure: on this 2-vCPU machine the secure rclpy recorder loses 0.1-0.3 % in
-    # bursts (18 of 8231 samples in one run; docs/security.md, "Not yet"): at least 99 % of every topic
+    # the session's own bag, read back by rosbags: every message its processes published (open: and the
+    # intruder's commands too)
     counts, _ = _bag_counts(bag)
     assert published["/wing/laser/tip_le"] > 3000
     for topic, n in published.items():
         if n:
             got = counts.get(topic, 0)
-            assert got >= (math.floor(0.99 * n) if secure else n), (topic, got, n)
+            assert (got == n) if secure else (got >= n), (topic, got, n)
     outside_counts, outside_names = _bag_counts(outside)
     if secure:
         assert summary["security"]["strategy"] == "Enforce"

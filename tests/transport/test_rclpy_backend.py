@@ -99,6 +99,38 @@ def test_rclpy_node_protocol_pub_sub_timer_service(ros_env: dict[str, str], doma
         be.shutdown()
 
 
+def test_raw_subscription_delivers_on_both_take_paths(ros_env: dict[str, str], domain_id: int) -> None:
+    """A raw subscription gets each sample once, as CDR bytes, whichever takes it: our loop's wait set (with
+    the source timestamp) or rclpy's executor, which the loop's housekeeping spins every 50 ms. The
+    executor's path used to drop the bytes: the Foxglove test on rclpy missed 9 of 4139 samples."""
+    from wingtunnel.transport.rclpy_backend import RclpyBackend
+
+    be = RclpyBackend(domain_id=domain_id)
+    try:
+        a = be.create_node("talker")
+        b = be.create_node("listener")
+        got: list[tuple[bytes, int]] = []
+        b.create_raw_subscription("sensor_msgs/msg/JointState", "/wing/command",
+                                  lambda data, ts: got.append((bytes(data), ts)))
+        pub = a.create_publisher("sensor_msgs/msg/JointState", "/wing/command")
+        assert _spin_until(be, lambda: pub.get_subscription_count() > 0)
+        msgs = [make("sensor_msgs/msg/JointState", name=["flap"], position=np.array([float(k)]))
+                for k in range(6)]
+        for m in msgs[:3]:  # taken by rclpy's executor
+            pub.publish(m)
+        deadline = time.monotonic() + 5.0
+        while len(got) < 3 and time.monotonic() < deadline:
+            be._executor.spin_once(timeout_sec=0.05)
+        for m in msgs[3:]:  # taken by our loop
+            pub.publish(m)
+        assert _spin_until(be, lambda: len(got) >= 6)
+        be.spin_for(0.3)  # nothing more arrives (each sample once)
+        assert [d for d, _ in got] == [serialize(m, "sensor_msgs/msg/JointState") for m in msgs]
+        assert all(ts > 0 for _, ts in got[3:])  # the loop's takes carry the source timestamp
+    finally:
+        be.shutdown()
+
+
 def test_dds_peer_interoperates_with_rclpy(ros_env: dict[str, str], peer_env: dict[str, str],
                                            domain_id: int) -> None:
     from wingtunnel.transport.rclpy_backend import RclpyBackend

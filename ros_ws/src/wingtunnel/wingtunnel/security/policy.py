@@ -110,8 +110,8 @@ def governance_xml() -> bytes:
     """The governance document: authenticated participants only, join access control, discovery and
     liveliness encrypted, every topic with read and write access control and its data encrypted (AES-GCM:
     confidential and authenticated). Unlike SROS2's default, RTPS messages are not signed and submessage
-    metadata is not encrypted: on this 2-vCPU machine those per-packet operations made a default session's
-    recorder lose 4-8 % of the bag (0.1-0.3 % without them; docs/security.md)."""
+    metadata is not encrypted: on this 2-vCPU machine those per-packet operations made a secure session's
+    recorder lose 4 % of the bag; without them it recorded everything (docs/security.md)."""
     root = _document("governance")
     rule = ET.SubElement(ET.SubElement(root, "domain_access_rules"), "domain_rule")
     _domains(rule)

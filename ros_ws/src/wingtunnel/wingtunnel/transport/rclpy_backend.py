@@ -287,8 +287,12 @@ class RclpyNode:
             holder.count += 1
             callback(taken[0], int(taken[1].get("source_timestamp", 0)))
 
-        holder.sub = self.ros.create_subscription(ros_class(typename), topic, lambda _raw: None,
-                                                  _qos_profile(qos), raw=True)
+        def _cb(raw: bytes) -> None:  # rclpy's executor took it (the loop's housekeeping spin): no info
+            holder.count += 1
+            callback(raw, 0)
+
+        holder.sub = self.ros.create_subscription(ros_class(typename), topic, _cb, _qos_profile(qos),
+                                                  raw=True)
         holder.sub._wingtunnel_take = _take  # the loop hands it the whole take
         holder.topic = holder.sub.topic_name
         self._backend._entities_changed()
