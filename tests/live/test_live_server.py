@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import json
 import math
+import re
 import signal
 import socket
 import struct
@@ -46,6 +47,8 @@ class Client:
         self.server_info: dict[str, Any] = {}
         self.channels: dict[str, dict[str, Any]] = {}
         self.times: list[int] = []
+        self.subscribed: dict[int, int] = {}  # channel id -> subscription id
+        self.resubscribed = 0
 
     async def handshake(self, want_topics: set[str], timeout_s: float = 10.0) -> None:
         deadline = time.monotonic() + timeout_s
@@ -61,15 +64,31 @@ class Client:
 
     async def subscribe(self, topic: str, sub_id: int) -> None:
         cid = self.channels[topic]["id"]
+        self.subscribed[cid] = sub_id
         op = {"op": "subscribe", "subscriptions": [{"id": sub_id, "channelId": cid}]}
         await self.ws.send(json.dumps(op))
+
+    async def on_text(self, frame: str) -> None:
+        """A text frame after the handshake: the Foxglove SDK server may refuse a subscription sent right
+        after the channel's advertise ("Unknown channel ID: 2", seen in the bench): subscribe again."""
+        op = json.loads(frame)
+        text = str(op.get("message", "")) if op.get("op") == "status" else ""
+        m = re.search(r"Unknown channel ID: (\d+)", text)
+        if m and int(m.group(1)) in self.subscribed and self.resubscribed < 20:
+            self.resubscribed += 1
+            await asyncio.sleep(0.02)
+            cid = int(m.group(1))
+            sub = {"op": "subscribe", "subscriptions": [{"id": self.subscribed[cid], "channelId": cid}]}
+            await self.ws.send(json.dumps(sub))
 
     async def messages(self, n: int, timeout_s: float = 20.0) -> list[tuple[int, int, bytes]]:
         out: list[tuple[int, int, bytes]] = []
         deadline = time.monotonic() + timeout_s
         while len(out) < n:
             frame = await asyncio.wait_for(self.ws.recv(), max(0.1, deadline - time.monotonic()))
-            if isinstance(frame, bytes):
+            if isinstance(frame, str):
+                await self.on_text(frame)
+            elif isinstance(frame, bytes):
                 if frame[0] == 0x01:
                     sub_id, t_ns = struct.unpack_from("<IQ", frame, 1)
                     out.append((sub_id, t_ns, bytes(frame[13:])))

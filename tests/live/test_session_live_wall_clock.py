@@ -54,7 +54,9 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
                         frame = await asyncio.wait_for(ws.recv(), 60)
                     except websockets.ConnectionClosed:
                         return
-                    if isinstance(frame, bytes) and frame[0] == 0x01:
+                    if isinstance(frame, str):
+                        await c.on_text(frame)
+                    elif isinstance(frame, bytes) and frame[0] == 0x01:
                         sub_id = struct.unpack_from("<I", frame, 1)[0]
                         got[TIPS[sub_id]].append(bytes(frame[13:]))
 
