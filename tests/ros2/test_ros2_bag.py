@@ -150,9 +150,13 @@ def test_ros2_bag_record_mcap_of_dds_session_reads_with_our_tools(tmp_path: Path
         time.sleep(2.0)
         session = tmp_path / "session.yaml"
         session.write_text(f"duration_s: 3.0\ndds:\n  domain_id: {domain_id}\n", encoding="utf-8")
-        # controller off above the open-loop flutter speed: the stopper deploys during the session
+        # controller off, the airspeed ramping through 1.05 x the flutter speed (56.2 m/s at ~1.9 s): the
+        # stopper deploys during the session, not at its start. `ros2 bag record` may discover the session's
+        # writers late (the session does not wait for it): a bag that begins after an early deploy holds
+        # neither its cause nor the controller's first "mode off", and its replay (which starts with the
+        # stopper already deployed) decided nothing (seen twice with a constant 58 m/s)
         res = subprocess.run([sys.executable, "-m", "wingtunnel", "session", str(session), "--backend", "dds",
-                              "--controller", "off", "--airspeed-m-s", "58", "--no-bag", "--json"],
+                              "--controller", "off", "--ramp-m-s", "50:60", "--no-bag", "--json"],
                              env=ros_env, capture_output=True, text=True, timeout=180)
         assert res.returncode == 0, res.stderr[-3000:]
         live = json.loads(res.stdout[res.stdout.index("{"):])
@@ -185,7 +189,7 @@ def test_ros2_bag_record_mcap_of_dds_session_reads_with_our_tools(tmp_path: Path
     out = json.loads(rep.stdout)
     recorded = [e for e in out["recorded_events"] if e["kind"] == "deploy"]
     replayed = [e for e in out["replayed_events"] if e["kind"] == "deploy"]
-    # controller off at 58 m/s (> 1.05 x the flutter speed): the airspeed trigger, live and replayed
+    # controller off above 1.05 x the flutter speed: the airspeed trigger, live and replayed
     assert recorded and recorded[0]["cause"] == "airspeed"
     assert replayed and replayed[0]["cause"] == "airspeed"
     assert all(out["inputs"][t] == counts[t][1] for t in LASERS)
