@@ -238,6 +238,13 @@ def run_session(
     bag = _bag_dir(cfg)
     if bag is not None:
         _preflight(bag, cfg, sensors)
+    keystore: Path | None = None
+    if cfg["security"]["keystore"]:
+        from wingtunnel.security.session import preflight
+
+        processes = (["plant_sim", "controller"] + (["stopper"] if cfg["stopper"]["enabled"] else [])
+                     + (["recorder"] if bag is not None else []) + (["live"] if live else []))
+        keystore = preflight(cfg["security"]["keystore"], {"backend": backend, **mixed}, processes)
     with tempfile.TemporaryDirectory(prefix="wingtunnel-schedule-") as work:
         schedule = Path(work) / "controller.schedule.npz"
         if params["controller"]["compensator"] == "lqg" and params["controller"]["mode"] != "off":
@@ -246,7 +253,8 @@ def run_session(
             if backend == "inproc":
                 out = _run_inproc(cfg, params, sensors, bag, progress, live)
             else:
-                out = _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command)
+                out = _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command,
+                                     keystore)
         if schedule.is_file() and out.get("bag") and Path(out["bag"]).is_dir():
             import shutil
 
@@ -407,18 +415,10 @@ def _run_processes(
     progress: Progress | None,
     live: tuple[int, str] | None = None,
     command: Callable[..., list[str]] | None = None,
+    keystore: Path | None = None,
 ) -> dict[str, Any]:
+    """The session's processes; ``keystore`` (checked by the caller): each runs in its enclave."""
     command = command or node_command  # module global: monkeypatching it still works
-    keystore: Path | None = None
-    if cfg["security"]["keystore"]:
-        from wingtunnel.security.session import preflight
-
-        backends = {"backend": backend, **{f"dds.{n}_backend": cfg["dds"][f"{n}_backend"]
-                                           for n in ("plant_sim", "controller", "stopper")
-                                           if cfg["dds"][f"{n}_backend"]}}
-        names = ["plant_sim", "controller"] + (["stopper"] if cfg["stopper"]["enabled"] else [])
-        keystore = preflight(cfg["security"]["keystore"], backends,
-                             names + (["recorder"] if bag is not None else []) + (["live"] if live else []))
     domain = cfg["dds"]["domain_id"] if cfg["dds"]["domain_id"] is not None else free_domain_id()
     env = session_env(domain)
 

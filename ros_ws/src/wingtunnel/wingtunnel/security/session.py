@@ -13,17 +13,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from wingtunnel.errors import ConfigError
+from wingtunnel.security.policy import ENCLAVES
 
 __all__ = ["ENCLAVE_OF", "enclave_env", "preflight"]
 
-ENCLAVE_OF: dict[str, str] = {
-    "plant_sim": "/wingtunnel/plant_sim",
-    "controller": "/wingtunnel/controller",
-    "stopper": "/wingtunnel/stopper",
-    "recorder": "/wingtunnel/recorder",
-    "live": "/wingtunnel/live",
-}
-"""Session process -> its enclave."""
+ENCLAVE_OF: dict[str, str] = {e.rsplit("/", 1)[1]: e for e in ENCLAVES if e != "/wingtunnel/operator"}
+"""Session process (plant_sim, controller, stopper, recorder, live) -> its enclave (from the policy's)."""
 
 
 def enclave_env(keystore: Path, process: str) -> dict[str, str]:
