@@ -10,8 +10,10 @@ rosbags' own typestore and compared with the bag read by rosbags' AnyReader (ind
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import math
+import os
 import re
 import signal
 import socket
@@ -20,6 +22,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +52,7 @@ class Client:
         self.times: list[int] = []
         self.subscribed: dict[int, int] = {}  # channel id -> subscription id
         self.resubscribed = 0
+        self.statuses: list[str] = []  # the server's status messages, in order
 
     async def handshake(self, want_topics: set[str], timeout_s: float = 10.0) -> None:
         deadline = time.monotonic() + timeout_s
@@ -73,6 +77,8 @@ class Client:
         after the channel's advertise ("Unknown channel ID: 2", seen in the bench): subscribe again."""
         op = json.loads(frame)
         text = str(op.get("message", "")) if op.get("op") == "status" else ""
+        if text:
+            self.statuses.append(text)
         m = re.search(r"Unknown channel ID: (\d+)", text)
         if m and int(m.group(1)) in self.subscribed and self.resubscribed < 20:
             self.resubscribed += 1
@@ -105,7 +111,7 @@ def bag_messages(topic: str) -> list[tuple[int, bytes, Any]]:
 
 @pytest.mark.skipif(not BAG.exists(), reason="reference bag tests/data/gusts_subcritical not present")
 def test_client_receives_the_bag_laser_messages():
-    laser = bag_messages(LASER)[:600]  # under the SDK's 1024-message client backlog
+    laser = bag_messages(LASER)[:600]
     other = bag_messages("/tunnel/airspeed")
     with LiveServer(port=0) as server:
         assert server.url.startswith("ws://127.0.0.1:")
@@ -140,6 +146,57 @@ def test_client_receives_the_bag_laser_messages():
         assert dec.range == msg.range and dec.header.stamp.nanosec == msg.header.stamp.nanosec
         assert dec.header.frame_id == "laser_tip_le"
     assert server.counts["/tunnel/airspeed"] == 0 and server.counts[LASER] == len(laser)
+
+
+@contextlib.contextmanager
+def one_cpu() -> Iterator[None]:
+    """Every thread of this process on one CPU (Linux), restored after."""
+    tids = [int(t) for t in os.listdir("/proc/self/task")]
+    before = {t: os.sched_getaffinity(t) for t in tids}
+    cpu = min(os.sched_getaffinity(0))
+    for t in tids:
+        os.sched_setaffinity(t, {cpu})
+    try:
+        yield
+    finally:
+        for t, cpus in before.items():
+            try:
+                os.sched_setaffinity(t, cpus)
+            except OSError:  # the thread ended
+                pass
+
+
+@pytest.mark.skipif(not BAG.exists(), reason="reference bag tests/data/gusts_subcritical not present")
+def test_a_burst_longer_than_the_sdk_default_backlog_reaches_the_client_whole():
+    """After a stall the bridge forwards its readers' backlog in one burst. With the SDK's default per-client
+    backlog (1024 messages) such a burst lost its oldest part before the client was sent it (seen in the
+    wall-clock live test: hundreds of consecutive tip samples missing at the client, not at the bridge)."""
+    laser = bag_messages(LASER)
+    burst = [(i, laser[i % len(laser)][1]) for i in range(6000)]  # 3 s of both tip lasers
+    with LiveServer(port=0) as server:
+        server.advertise(LASER, RANGE)
+
+        async def run() -> list[tuple[int, int, bytes]]:
+            async with websockets.connect(server.url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
+                c = Client(ws)
+                await c.handshake({LASER})
+                await c.subscribe(LASER, 7)
+                await asyncio.sleep(0.3)
+                with one_cpu():  # the server's sender threads wait while the burst is logged (a busy host)
+                    for t, raw in burst:  # as fast as the bridge's drain loop calls it
+                        server.tap(LASER, RANGE, raw, t)
+                out: list[tuple[int, int, bytes]] = []
+                while len(out) < len(burst):
+                    try:
+                        out += await c.messages(1, timeout_s=3.0)
+                    except TimeoutError:  # nothing more for 3 s
+                        break
+                return out
+
+        got = asyncio.run(run())
+    assert len(got) == len(burst), f"{len(burst) - len(got)} of {len(burst)} messages lost"
+    assert [g[1] for g in got] == [t for t, _ in burst]
+    assert all(g[2] == raw for g, (_, raw) in zip(got, burst, strict=True))
 
 
 def test_attach_feeds_a_running_inproc_session():

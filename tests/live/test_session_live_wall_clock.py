@@ -22,6 +22,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from test_live_server import RANGE, SUBPROTOCOLS, Client
 
+from wingtunnel.nodes.realtime import bridge_priority
+
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -39,6 +41,7 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
     cmd = [sys.executable, "-m", "wingtunnel", "session", "--backend", wall_backend, "--duration-s", "4",
            "--bag", str(bag), "--foxglove", "0", "--json"]
     got: dict[str, list[bytes]] = {t: [] for t in TIPS}
+    clients: list[Client] = []
     sess = LiveSession(cmd)
     try:
         url = sess.url
@@ -46,6 +49,7 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
         async def run() -> None:
             async with websockets.connect(url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
                 c = Client(ws)
+                clients.append(c)
                 await c.handshake(set(TIPS), timeout_s=60)
                 for i, topic in enumerate(TIPS):
                     await c.subscribe(topic, i)
@@ -67,8 +71,15 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
     assert sess.proc.returncode == 0, sess.stderr_tail()
     summary = json.loads(out)
     assert summary["foxglove"]["errors"] == {}
-    assert not summary["stopper_deployed"]
+    # the bridge is real-time whenever the nodes are, below them: at ordinary priority beside SCHED_FIFO nodes
+    # it was starved on a loaded machine until its DDS socket overflowed (hundreds of samples lost)
+    node_rt = summary["nodes"]["plant_sim"]["realtime"]
+    assert summary["foxglove"]["realtime"] == (
+        "none" if node_rt == "none" else f"fifo:{bridge_priority(int(node_rt.split(':')[1]))}")
+    assert not summary["stopper_deployed"], (summary["stopper_cause"], summary["stopper_deployed_at_s"],
+                                             summary["controller"], summary["plant"])
 
+    c_status = [(c.resubscribed, c.statuses[-3:]) for c in clients]
     recorded: dict[str, dict[int, bytes]] = {t: {} for t in TIPS}
     with AnyReader([bag], default_typestore=STORE) as r:
         for conn, _, raw in r.messages(connections=[c for c in r.connections if c.topic in TIPS]):
@@ -83,7 +94,11 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
         lo, hi = min(live), max(live)
         window = {s: raw for s, raw in recorded[topic].items() if lo <= s <= hi}
         missing = sorted(set(window) - set(live))
-        assert not missing, f"{topic}: {len(missing)} of {len(window)} not received, first {missing[:5]}"
+        span = f"{(missing[0] - lo) / 1e9:.3f}..{(missing[-1] - lo) / 1e9:.3f} s" if missing else ""
+        assert not missing, (f"{topic}: {len(missing)} of {len(window)} not received, first {missing[:5]}, "
+                             f"at {span} of the window; "
+                             f"the bridge sent {summary['foxglove'].get('sent', {}).get(topic)} "
+                             f"of the bag's {len(recorded[topic])}; client status {c_status}")
         assert all(live[s] == raw for s, raw in window.items())  # the bag's CDR bytes, unchanged
         # the client was subscribed for the run: its window ends with the bag's last sample of the topic
         assert hi == max(recorded[topic])

@@ -3,8 +3,8 @@
 Subscribes every session topic on the backend (like ``wingtunnel bag record``) and serves it with
 :class:`~wingtunnel.live.server.LiveServer`. Prints one JSON line ``{"url": ...}`` on stdout once listening,
 runs until SIGINT/SIGTERM (or ``--duration-s`` wall seconds), then prints
-``{"sent": {...}, "errors": {...}, "cpu_fraction": ...}`` (its own CPU from the end of its set-up, as the
-recorder reports it).
+``{"sent": {...}, "errors": {...}, "cpu_fraction": ..., "realtime": "fifo:<prio>"|"none"}`` (its own CPU
+from the end of its set-up, as the recorder reports it).
 """
 
 from __future__ import annotations
@@ -36,6 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--domain-id", type=int, default=None, help="DDS domain (default: the environment's)")
     p.add_argument("--use-sim-time", action="store_true", help="dds: log time from /clock")
     p.add_argument("--duration-s", type=float, default=None, help="stop after this many wall seconds")
+    p.add_argument("--realtime-priority", type=int, default=0,
+                   help="SCHED_FIFO priority 1..99 where permitted (0: ordinary scheduling); a session gives "
+                        "its bridge one below its recorder's")
     return p
 
 
@@ -53,9 +56,14 @@ def _spin(backend: Any, seconds: float) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from wingtunnel.nodes.lifeline import die_with_parent
+    from wingtunnel.nodes.realtime import make_realtime
     from wingtunnel.transport import create_backend
 
     die_with_parent()  # started by a session: stop when the session process dies
+    # before any thread starts (the server's, DDS's): they inherit the policy. An ordinary-priority bridge
+    # beside SCHED_FIFO nodes was starved on a loaded machine until its DDS socket overflowed, and the
+    # publishers' keep-last-10 history could not repair the loss (hundreds of samples missing at the client)
+    realtime = make_realtime(int(args.realtime_priority))
 
     options: dict[str, Any] = {}
     if args.backend == "dds":
@@ -93,5 +101,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         except Exception:  # pragma: no cover - best effort
             pass
     result.update(cpu.figures())
+    result["realtime"] = realtime
     print(json.dumps(result), flush=True)
     return 0

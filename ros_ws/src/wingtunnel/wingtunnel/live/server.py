@@ -27,12 +27,16 @@ from typing import Any
 from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import typestore
 
-__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "LiveServer"]
+__all__ = ["BACKLOG_MESSAGES", "DEFAULT_HOST", "DEFAULT_PORT", "LiveServer"]
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 TIME_BROADCAST_PERIOD_NS = 10_000_000
 """Broadcast the session time at most every 10 ms of session time."""
+BACKLOG_MESSAGES = 32768
+"""Messages the server buffers per client before it drops the oldest (the SDK's default is 1024). After a
+stall the bridge forwards what its readers buffered in one burst; 1024 is half a second of the two tip
+lasers, and bursts of that size were lost whole. 32768 is ~16 s of them (~3 MB per client at most)."""
 
 
 def _check_host(host: str, allow_remote: bool) -> None:
@@ -65,11 +69,13 @@ class LiveServer:
         Announce the ``time`` capability and broadcast the tapped log times as the server time.
     allow_remote
         Permit a non-loopback ``host``.
+    backlog_messages
+        Outgoing messages buffered per client; the oldest is dropped when full (:data:`BACKLOG_MESSAGES`).
     """
 
     def __init__(self, port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, *, name: str = "wingtunnel",
                  topics: Iterable[tuple[str, str]] = (), sim_time: bool = True,
-                 allow_remote: bool = False) -> None:
+                 allow_remote: bool = False, backlog_messages: int = BACKLOG_MESSAGES) -> None:
         import foxglove
         from foxglove.websocket import Capability
 
@@ -88,7 +94,8 @@ class LiveServer:
         caps = [Capability.Time] if sim_time else []
         try:
             self.server = foxglove.start_server(name=name, host=host, port=int(port), capabilities=caps,
-                                                context=self.context)
+                                                context=self.context,
+                                                message_backlog_size=int(backlog_messages))
         except Exception as exc:  # bind failure: port in use, bad address
             raise ConfigError(f"foxglove server {host}:{port}: cannot listen ({exc})") from None
         self.host = host

@@ -12,7 +12,8 @@ import ctypes
 import ctypes.util
 import os
 
-__all__ = ["lock_current_memory", "make_realtime", "minimal_timer_slack"]
+__all__ = ["bridge_priority", "lock_current_memory", "make_realtime", "minimal_timer_slack",
+           "recorder_priority"]
 
 _MCL_CURRENT = 1
 _PR_SET_TIMERSLACK = 29
@@ -29,6 +30,17 @@ def make_realtime(priority: int, pid: int = 0, lock_memory: bool = False) -> str
     if lock_memory and pid == 0:
         lock_current_memory()
     return f"fifo:{int(priority)}"
+
+
+def recorder_priority(node_priority: int) -> int:
+    """A session's recorder: real-time when the nodes are, 5 below them (at least 1)."""
+    return 0 if node_priority <= 0 else max(1, node_priority - 5)
+
+
+def bridge_priority(node_priority: int) -> int:
+    """A session's Foxglove bridge: real-time when the nodes are, below the recorder (at least 1). Both
+    must take every sample; an ordinary process beside SCHED_FIFO nodes is starved when they are busy."""
+    return 0 if node_priority <= 0 else max(1, node_priority - 10)
 
 
 def lock_current_memory() -> bool:

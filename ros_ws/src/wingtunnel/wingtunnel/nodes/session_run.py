@@ -29,7 +29,7 @@ from wingtunnel.config.session import node_parameters
 from wingtunnel.errors import ConfigError
 from wingtunnel.nodes.lifeline import PARENT_ENV, signals_as_interrupt, signals_handled
 from wingtunnel.nodes.models import laser_names
-from wingtunnel.nodes.realtime import make_realtime
+from wingtunnel.nodes.realtime import bridge_priority, make_realtime, recorder_priority
 
 __all__ = [
     "detection_latency_s",
@@ -475,7 +475,7 @@ def _run_processes(
                     cmd, env=env_of("recorder"), stdout=subprocess.PIPE,
                     stderr=(tmpd / "bag_recorder.log").open("wb")
                 )
-                make_realtime(max(0, rt_prio - 5), pid=rec.pid)  # the recorder: just below the nodes
+                make_realtime(recorder_priority(rt_prio), pid=rec.pid)  # the recorder: just below the nodes
             if live is not None:  # Foxglove bridge process, like the recorder
                 cmd = [
                     sys.executable,
@@ -489,6 +489,9 @@ def _run_processes(
                     live[1],
                     "--sensors",
                     *sensors,
+                    # a lossless subscriber like the recorder, so real-time too, just below it (issue 13)
+                    "--realtime-priority",
+                    str(bridge_priority(rt_prio)),
                 ]
                 bridge = subprocess.Popen(
                     cmd, env=env_of("live"), stdout=subprocess.PIPE, stderr=(tmpd / "foxglove.log").open("wb")
