@@ -53,9 +53,14 @@ def test_bag_of_a_wall_clock_session_reads_replays_and_reports(session_bag: tupl
     # every message published is in the bag, by rosbags' count
     counted: dict[str, int] = {}
     deploy_stamps: list[float] = []
+    laser_lag: list[tuple[float, float]] = []  # (header stamp, recorder's receive time - stamp) [s]
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        for conn, _, raw in reader.messages():
+        for conn, log_ns, raw in reader.messages():
             counted[conn.topic] = counted.get(conn.topic, 0) + 1
+            if conn.topic.startswith("/wing/laser/"):
+                st = reader.deserialize(raw, conn.msgtype).header.stamp
+                stamp = st.sec + 1e-9 * st.nanosec
+                laser_lag.append((stamp, log_ns * 1e-9 - stamp))
             if conn.topic == "/stopper/command":
                 m = reader.deserialize(raw, conn.msgtype)
                 if float(m.position[0]) == 1.0:
@@ -66,10 +71,13 @@ def test_bag_of_a_wall_clock_session_reads_replays_and_reports(session_bag: tupl
         if r["published"] is not None:
             assert r["recorded"] == r["published"], topic
     assert deploy_stamps, "no deploy command in the bag"
-    # replayed through a fresh stopper: the same decisions, within a laser period of the recorded instants
-    # (a wall-clock bag's inputs are replayed at their receive times quantised to the replay's grid, so the
+    # replayed through a fresh stopper: the same decisions, at nearly the recorded instants. A wall-clock
+    # bag's inputs are replayed at the recorder's receive times (quantised to the replay's grid), so the
     # replay is not bit-exact, as `wingtunnel replay` documents; transient states between two /safety/state
-    # messages may differ, and exit status 1 says so)
+    # messages may differ, and exit status 1 says so. The live stopper decided a laser period or less after
+    # the trigger sample's stamp; the replay decides when the recorder received it. So the two may differ by
+    # a laser period plus the recorder's own lag, measured here from the bag (the recorder runs below the
+    # stopper's priority: at load ~2 it took a sample 2.15 ms after the stopper had decided on it).
     rep = _wingtunnel("replay", str(bag), "--fast", "--json")
     assert rep.returncode in (0, 1), rep.stderr[-2000:]
     res = json.loads(rep.stdout)
@@ -80,7 +88,9 @@ def test_bag_of_a_wall_clock_session_reads_replays_and_reports(session_bag: tupl
     recorded, replayed = decisions(res["recorded_events"]), decisions(res["replayed_events"])
     assert [d[:2] for d in replayed] == [d[:2] for d in recorded] and recorded, (recorded, replayed)
     assert recorded[0][:2] == ("deploy", "displacement_limit")
-    assert all(abs(a[2] - b[2]) < 2e-3 for a, b in zip(recorded, replayed, strict=True)), (recorded, replayed)
+    for a, b in zip(recorded, replayed, strict=True):
+        lag = max((g for st, g in laser_lag if a[2] - 5e-3 <= st <= a[2]), default=0.0)
+        assert abs(a[2] - b[2]) < 1e-3 + max(lag, 0.0) + 1e-4, (recorded, replayed, lag)
     assert res["recorded_events"][-1]["kind"] == res["replayed_events"][-1]["kind"] == "state:deployed"
     # and reported
     out = tmp_path / "report"
