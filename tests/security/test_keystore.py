@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import datetime
 import fnmatch
+import os
 import shutil
 import subprocess
 import sys
@@ -188,15 +189,20 @@ def test_governance_authenticates_controls_access_and_encrypts_data(keystore: Pa
     assert topic.findtext("data_protection_kind") == "ENCRYPT"
 
 
-def test_a_secure_session_is_checked_before_anything_starts(keystore: Path, tmp_path: Path) -> None:
-    from wingtunnel.security.session import ENCLAVE_OF, enclave_env, preflight
+def test_a_secure_session_is_checked_before_anything_starts(keystore: Path, tmp_path: Path,
+                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    from wingtunnel.security.session import ENCLAVE_OF, SECURE_SITE_ENV, enclave_env, preflight
 
     procs = list(ENCLAVE_OF)
     assert preflight(str(keystore), {"backend": "rclpy"}, procs) == keystore.resolve()
-    with pytest.raises(ConfigError, match=r"session\.backend: 'dds' cannot run a secure session"):
+    monkeypatch.setenv(SECURE_SITE_ENV, str(tmp_path / "no-secure-site"))  # dds without its secure binding
+    with pytest.raises(ConfigError, match=r"session\.backend: dds cannot run a secure session .* "
+                                          r"\./dev\.sh setup --secure"):
         preflight(str(keystore), {"backend": "dds"}, procs)
-    with pytest.raises(ConfigError, match=r"session\.dds\.stopper_backend: 'dds' cannot"):
+    with pytest.raises(ConfigError, match=r"session\.dds\.stopper_backend: dds cannot"):
         preflight(str(keystore), {"backend": "rclpy", "dds.stopper_backend": "dds"}, procs)
+    with pytest.raises(ConfigError, match=r"no secure binding for the dds backend"):
+        enclave_env(keystore, "stopper", "dds", tmp_path)
     with pytest.raises(ConfigError, match=r"session\.security\.keystore: .* is not a directory"):
         preflight(str(tmp_path / "nope"), {"backend": "rclpy"}, procs)
     bad = tmp_path / "ks"
@@ -211,12 +217,15 @@ def test_a_secure_session_is_checked_before_anything_starts(keystore: Path, tmp_
 
 
 @pytest.mark.parametrize("backend", ["dds", "inproc"])
-def test_session_secure_on_a_backend_without_security_is_a_one_line_error(keystore: Path,
+def test_session_secure_on_a_backend_without_security_is_a_one_line_error(keystore: Path, tmp_path: Path,
                                                                           backend: str) -> None:
+    from wingtunnel.security.session import SECURE_SITE_ENV
+
+    env = {**os.environ, SECURE_SITE_ENV: str(tmp_path / "no-secure-site")}
     r = subprocess.run([sys.executable, "-m", "wingtunnel", "session", "--backend", backend, "--secure",
                         str(keystore), "--duration-s", "1", "--no-bag"], capture_output=True, text=True,
-                       timeout=120)
+                       timeout=120, env=env)
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    want = ("session.backend: 'dds' cannot run a secure session" if backend == "dds" else
-            "session.security.keystore: a secure session needs the rclpy backend, not inproc")
+    want = ("session.backend: dds cannot run a secure session" if backend == "dds" else
+            "session.security.keystore: a secure session needs the dds or rclpy backend, not inproc")
     assert want in r.stderr

@@ -40,7 +40,8 @@ t: Any = _types
 __all__ = ["from_idl", "idl_service_type", "idl_type", "to_idl"]
 
 _PRIMITIVES: dict[str, Any] = {
-    "bool": bool, "byte": t.byte, "char": t.uint8, "int8": t.int8, "uint8": t.uint8,
+    # cyclonedds 0.10 (the security-capable binding, docs/security.md) has no types.byte: the same 8 bits
+    "bool": bool, "byte": getattr(t, "byte", t.uint8), "char": t.uint8, "int8": t.int8, "uint8": t.uint8,
     "int16": t.int16, "uint16": t.uint16, "int32": t.int32, "uint32": t.uint32,
     "int64": t.int64, "uint64": t.uint64, "float32": t.float32, "float64": t.float64,
 }

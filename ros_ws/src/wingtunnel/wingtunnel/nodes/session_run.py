@@ -230,8 +230,8 @@ def run_session(
                 raise ConfigError(f"session.{key}: rclpy does not import here (source a ROS 2 Jazzy setup); "
                                   "use dds or inproc")
     if cfg["security"]["keystore"] and backend == "inproc":
-        raise ConfigError("session.security.keystore: a secure session needs the rclpy backend, not inproc "
-                          "(one process: nothing goes on a network)")
+        raise ConfigError("session.security.keystore: a secure session needs the dds or rclpy backend, not "
+                          "inproc (one process: nothing goes on a network)")
     sensors = model_sensor_names(cfg)
     params = node_parameters(cfg, sensors)
     params["controller"]["sensors"] = [] if params["controller"]["compensator"] != "lqg" else sensors
@@ -422,13 +422,13 @@ def _run_processes(
     domain = cfg["dds"]["domain_id"] if cfg["dds"]["domain_id"] is not None else free_domain_id()
     env = session_env(domain)
 
-    def env_of(process: str) -> dict[str, str]:
+    def env_of(process: str, process_backend: str, workdir: Path) -> dict[str, str]:
         """The process's environment: the session's, in its enclave when the session is secure."""
         if keystore is None:
             return env
         from wingtunnel.security.session import enclave_env
 
-        return {**env, **enclave_env(keystore, process)}
+        return {**env, **enclave_env(keystore, process, process_backend, workdir, env.get("PYTHONPATH", ""))}
 
     print(f"wingtunnel session: {backend} domain {domain} (manual deploy / reset: wingtunnel stopper "
           f"deploy|reset --domain-id {domain})", file=sys.stderr)
@@ -453,6 +453,7 @@ def _run_processes(
         for name in order:
             (tmpd / f"{name}.params.json").write_text(json.dumps(params[name]), encoding="utf-8")
         try:
+            rec_backend = "dds" if keystore is None or backend == "dds" else "rclpy"
             if bag is not None:
                 cmd = [
                     sys.executable,
@@ -463,8 +464,8 @@ def _run_processes(
                     str(bag),
                     "--backend",
                     # also for rclpy sessions: the recorder speaks the rmw_cyclonedds wire format; a secure
-                    # session's recorder is an rclpy process in its enclave (the dds backend has no security)
-                    "dds" if keystore is None else "rclpy",
+                    # rclpy session's recorder is an rclpy process in its enclave
+                    rec_backend,
                     "--json",
                     "--sensors",
                     *sensors,
@@ -472,7 +473,7 @@ def _run_processes(
                     *(f"{n}={tmpd / f'{n}.params.json'}" for n in order),
                 ]
                 rec = subprocess.Popen(
-                    cmd, env=env_of("recorder"), stdout=subprocess.PIPE,
+                    cmd, env=env_of("recorder", rec_backend, tmpd), stdout=subprocess.PIPE,
                     stderr=(tmpd / "bag_recorder.log").open("wb")
                 )
                 make_realtime(recorder_priority(rt_prio), pid=rec.pid)  # the recorder: just below the nodes
@@ -494,7 +495,8 @@ def _run_processes(
                     str(bridge_priority(rt_prio)),
                 ]
                 bridge = subprocess.Popen(
-                    cmd, env=env_of("live"), stdout=subprocess.PIPE, stderr=(tmpd / "foxglove.log").open("wb")
+                    cmd, env=env_of("live", backend, tmpd), stdout=subprocess.PIPE,
+                    stderr=(tmpd / "foxglove.log").open("wb")
                 )
                 line = bridge.stdout.readline().decode() if bridge.stdout else ""
                 try:
@@ -503,10 +505,10 @@ def _run_processes(
                     print(f"foxglove: bridge did not start ({_log_tail(tmpd, 'foxglove')})", file=sys.stderr)
             for name in order:
                 pf = tmpd / f"{name}.params.json"
+                node_backend = cfg["dds"][f"{name}_backend"] or backend
                 procs[name] = subprocess.Popen(
-                    command(name, cfg["dds"][f"{name}_backend"] or backend, pf, tmpd / f"{name}.summary.json",
-                            rt_prio),
-                    env=env_of(name),
+                    command(name, node_backend, pf, tmpd / f"{name}.summary.json", rt_prio),
+                    env=env_of(name, node_backend, tmpd),
                     stdout=subprocess.DEVNULL,
                     stderr=(tmpd / f"{name}.log").open("wb"),
                 )
@@ -566,7 +568,7 @@ def _run_processes(
     if foxglove is not None:
         result["foxglove"] = foxglove
     if keystore is not None:
-        result["security"] = {"keystore": str(keystore), "strategy": "Enforce"}
+        result["security"] = {"keystore": str(keystore), "strategy": "Enforce", "backend": backend}
     return result
 
 

@@ -4,27 +4,57 @@
 with ``ROS_SECURITY_ENABLE=true``, ``ROS_SECURITY_STRATEGY=Enforce``, ``ROS_SECURITY_KEYSTORE`` and
 ``ROS_SECURITY_ENCLAVE_OVERRIDE`` - the variables rcl reads. Before anything starts, every enclave the session
 needs is checked (:func:`~wingtunnel.security.check.check_enclave`): a bad file is a one-line error naming it.
-Only the rclpy backend can run secure here: the PyPI ``cyclonedds`` wheel of the dds backend ships no
-DDS Security plugins (docs/security.md).
+On rclpy that is all. A dds process also needs a Cyclone with the DDS Security plugins, which the PyPI
+``cyclonedds`` wheel does not ship: ``./dev.sh setup --secure`` builds the ``cyclonedds`` 0.10.2 binding
+against Debian's ``libddsc`` (which has them) into ``.venv/secure-site``. A secure dds process runs with that
+directory first on ``PYTHONPATH`` and ``CYCLONEDDS_URI`` pointing at its own configuration: the session's
+loopback settings plus a ``<Security>`` section with its enclave's files (docs/security.md).
 """
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 
 from wingtunnel.errors import ConfigError
 from wingtunnel.security.policy import ENCLAVES
 
-__all__ = ["ENCLAVE_OF", "enclave_env", "preflight"]
+__all__ = ["ENCLAVE_OF", "SECURE_SITE_ENV", "enclave_env", "preflight", "secure_binding"]
+
+SECURE_SITE_ENV = "WINGTUNNEL_SECURE_SITE"
+"""Where the security-capable binding is (default ``<venv>/secure-site``: ``./dev.sh setup --secure``)."""
 
 ENCLAVE_OF: dict[str, str] = {e.rsplit("/", 1)[1]: e for e in ENCLAVES if e != "/wingtunnel/operator"}
 """Session process (plant_sim, controller, stopper, recorder, live) -> its enclave (from the policy's)."""
 
 
-def enclave_env(keystore: Path, process: str) -> dict[str, str]:
-    """The environment variables that put ``process`` in its enclave of ``keystore``, enforced."""
-    return {"ROS_SECURITY_ENABLE": "true", "ROS_SECURITY_STRATEGY": "Enforce",
-            "ROS_SECURITY_KEYSTORE": str(keystore), "ROS_SECURITY_ENCLAVE_OVERRIDE": ENCLAVE_OF[process]}
+def secure_binding() -> Path | None:
+    """The directory with the security-capable ``cyclonedds`` binding, or ``None`` when it is not set up."""
+    site = Path(os.environ.get(SECURE_SITE_ENV) or Path(sys.prefix) / "secure-site")
+    return site if any((site / "cyclonedds").glob("_clayer*.so")) else None
+
+
+def enclave_env(keystore: Path, process: str, backend: str = "rclpy", workdir: Path | None = None,
+                pythonpath: str = "") -> dict[str, str]:
+    """The environment variables that put ``process`` in its enclave of ``keystore``, enforced.
+
+    For a ``dds`` process also ``CYCLONEDDS_URI`` (its configuration, written to ``workdir``) and
+    ``PYTHONPATH`` (the secure binding first, then ``pythonpath``)."""
+    env = {"ROS_SECURITY_ENABLE": "true", "ROS_SECURITY_STRATEGY": "Enforce",
+           "ROS_SECURITY_KEYSTORE": str(keystore), "ROS_SECURITY_ENCLAVE_OVERRIDE": ENCLAVE_OF[process]}
+    if backend == "dds":
+        from wingtunnel.security.keystore import enclave_dir
+        from wingtunnel.transport.cyclone_config import CycloneConfig, write_config
+
+        site = secure_binding()
+        if site is None:
+            raise ConfigError("security: no secure binding for the dds backend (./dev.sh setup --secure)")
+        conf = CycloneConfig(security_dir=str(enclave_dir(keystore, ENCLAVE_OF[process])))
+        path = write_config(conf, None if workdir is None else workdir / f"{process}.cyclonedds.xml")
+        env["CYCLONEDDS_URI"] = "file://" + str(path.resolve())
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (str(site), pythonpath) if p)
+    return env
 
 
 def preflight(keystore: str, backends: dict[str, str], processes: list[str]) -> Path:
@@ -35,10 +65,13 @@ def preflight(keystore: str, backends: dict[str, str], processes: list[str]) -> 
     from wingtunnel.security.check import check_enclave
 
     for key, backend in backends.items():
-        if backend != "rclpy":
+        if backend == "dds" and secure_binding() is None:
             raise ConfigError(
-                f"session.{key}: {backend!r} cannot run a secure session (security.keystore): the dds "
-                "backend's PyPI cyclonedds has no DDS Security plugins; use --backend rclpy with ROS 2 Jazzy")
+                f"session.{key}: dds cannot run a secure session (security.keystore) until its secure "
+                "binding is set up (PyPI's cyclonedds has no DDS Security plugins): ./dev.sh setup --secure, "
+                "or --backend rclpy with ROS 2 Jazzy")
+        if backend not in ("dds", "rclpy"):
+            raise ConfigError(f"session.{key}: {backend!r} cannot run a secure session (security.keystore)")
     ks = Path(keystore).expanduser().resolve()
     if not ks.is_dir():
         raise ConfigError(f"session.security.keystore: {ks} is not a directory (make one: wingtunnel "

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-__all__ = ["CycloneConfig", "dds_environment", "default_domain_id", "loopback_config", "write_config"]
+__all__ = ["SECURITY_FILES", "CycloneConfig", "dds_environment", "default_domain_id", "loopback_config",
+           "security_xml", "write_config"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,9 @@ class CycloneConfig:
         (our nodes and each ROS tool) takes one index, so leave room for tools.
     extra_xml
         Raw XML inserted inside ``<Domain>`` (tuning, tracing).
+    security_dir
+        An SROS2 enclave directory (``KEYSTORE/enclaves/wingtunnel/<name>``): adds DDS Security with its
+        identity, permissions and governance (:func:`security_xml`); needs a Cyclone built with security.
     """
 
     interfaces: tuple[str, ...] = ("lo",)
@@ -47,6 +51,7 @@ class CycloneConfig:
     max_auto_participant_index: int = 32
     extra_xml: str = ""
     environment: Mapping[str, str] = field(default_factory=dict)
+    security_dir: str | None = None
 
     @property
     def loopback_only(self) -> bool:
@@ -65,9 +70,43 @@ class CycloneConfig:
             "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
             f"<MaxAutoParticipantIndex>{int(self.max_auto_participant_index)}</MaxAutoParticipantIndex>"
             f"<Peers>{peers}</Peers></Discovery>"
+            f"{security_xml(self.security_dir) if self.security_dir else ''}"
             f"{self.extra_xml}"
             "</Domain></CycloneDDS>\n"
         )
+
+
+SECURITY_FILES = ("identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca.cert.pem", "governance.p7s",
+                  "permissions.p7s")
+"""What an enclave directory must hold for :func:`security_xml` (the files rmw_cyclonedds reads)."""
+
+
+def security_xml(enclave_dir: str | Path) -> str:
+    """Cyclone's ``<Security>`` section for one SROS2 enclave directory: the built-in authentication,
+    access control and cryptography plugins with that enclave's files (as rmw_cyclonedds_cpp configures
+    them from ``ROS_SECURITY_*``)."""
+    d = Path(enclave_dir).resolve()
+
+    def uri(name: str) -> str:
+        return "file:" + str(d / name)
+
+    def lib(kind: str, short: str) -> str:
+        return (f'<Library path="dds_security_{short}" initFunction="init_{kind}" '
+                f'finalizeFunction="finalize_{kind}"/>')
+
+    return (
+        "<Security>"
+        f"<Authentication>{lib('authentication', 'auth')}"
+        f"<IdentityCA>{uri('identity_ca.cert.pem')}</IdentityCA>"
+        f"<IdentityCertificate>{uri('cert.pem')}</IdentityCertificate>"
+        f"<PrivateKey>{uri('key.pem')}</PrivateKey></Authentication>"
+        f"<AccessControl>{lib('access_control', 'ac')}"
+        f"<PermissionsCA>{uri('permissions_ca.cert.pem')}</PermissionsCA>"
+        f"<Governance>{uri('governance.p7s')}</Governance>"
+        f"<Permissions>{uri('permissions.p7s')}</Permissions></AccessControl>"
+        f"<Cryptographic>{lib('crypto', 'crypto')}</Cryptographic>"
+        "</Security>"
+    )
 
 
 def loopback_config() -> CycloneConfig:

@@ -39,7 +39,8 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Literal
 
-from cyclonedds._clayer import ddspy_take, ddspy_write
+from cyclonedds._clayer import ddspy_take as _ddspy_take
+from cyclonedds._clayer import ddspy_write
 from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsParticipant
 from cyclonedds.core import (
     GuardCondition,
@@ -52,6 +53,7 @@ from cyclonedds.core import (
     WaitSet,
 )
 from cyclonedds.domain import Domain, DomainParticipant
+from cyclonedds.internal import load_cyclonedds
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -83,6 +85,42 @@ _INFINITE_NS = 0x7FFFFFFFFFFFFFFF
 _SERVICES_QOS = QoS(depth=10, reliability="reliable", durability="volatile")
 _DISCOVERY_QOS = QoS(depth=1, reliability="reliable", durability="transient_local")
 _BATCH = 64
+
+
+def _take_signature() -> int:
+    """Arguments of the binding's ``ddspy_take``: 3 (reader, mask, n) on cyclonedds >= 0.11, 2 (reader, n) on
+    0.10 (the binding built against Debian's security-capable Cyclone, ``./dev.sh setup --secure``)."""
+    try:
+        _ddspy_take(0, _ANY, 1)
+    except TypeError:
+        return 2
+    return 3
+
+
+if _take_signature() == 3:
+    ddspy_take = _ddspy_take
+else:  # 0.10 takes every sample state; our readers take all anyway
+
+    def ddspy_take(ref: int, mask: int, n: int) -> Any:
+        return _ddspy_take(ref, n)
+
+
+_LIB = load_cyclonedds()
+
+
+def _matched(fn: Any, entity: Any) -> int:
+    """Matched readers of a writer / writers of a reader (``dds_get_matched_subscriptions`` /
+    ``_publications`` with no buffer return the count; the 0.10 binding has no Python wrapper for them)."""
+    n = int(fn(ctypes.c_int32(entity._ref), None, ctypes.c_size_t(0)))
+    return max(n, 0)
+
+
+def _instance_handle(entity: Any) -> int:
+    """``dds_get_instance_handle`` (the 0.10 binding's wrapper returns bytes): the client guid rmw uses."""
+    handle = ctypes.c_uint64(0)
+    if _LIB.dds_get_instance_handle(ctypes.c_int32(entity._ref), ctypes.byref(handle)) < 0:
+        raise RuntimeError("dds_get_instance_handle failed")
+    return int(handle.value)
 
 
 def dds_qos(qos: QoS, user_data: bytes, *, writer: bool) -> Qos:
@@ -165,7 +203,7 @@ class DdsPublisher:
 
     def get_subscription_count(self) -> int:
         """Number of matched DDS readers."""
-        return len(self.writer.get_matched_subscriptions())
+        return _matched(_LIB.dds_get_matched_subscriptions, self.writer)
 
     def all_acked(self) -> bool:
         """Whether every matched reliable reader has acknowledged everything written (does not wait)."""
@@ -193,7 +231,7 @@ class DdsSubscription:
         self.last_source_timestamp_ns = 0
 
     def get_publisher_count(self) -> int:
-        return len(self.reader.get_matched_publications())
+        return _matched(_LIB.dds_get_matched_publications, self.reader)
 
 
 class DdsTimer(PeriodicTimer):
@@ -250,7 +288,7 @@ class DdsClient:
         ud = f"clientid={_csid_string(cid)};".encode()
         self.writer = backend._writer(rq, self._req_type, _SERVICES_QOS, extra_user_data=ud)
         self.reader = backend._reader(rr, self._resp_type, _SERVICES_QOS, extra_user_data=ud)
-        self._guid = self.writer.get_instance_handle() & 0xFFFFFFFFFFFFFFFF
+        self._guid = _instance_handle(self.writer)
         self._seq = itertools.count(1)
         self._waiting: dict[int, Callable[[Any], None] | None] = {}
         backend._add_raw_reader(self.reader, self._on_reply)
@@ -258,7 +296,8 @@ class DdsClient:
         node._entities.writers.append(self.writer.guid.bytes)
 
     def service_is_ready(self) -> bool:
-        return bool(self.writer.get_matched_subscriptions()) and bool(self.reader.get_matched_publications())
+        return (_matched(_LIB.dds_get_matched_subscriptions, self.writer) > 0
+                and _matched(_LIB.dds_get_matched_publications, self.reader) > 0)
 
     def call_async(self, request: Any, callback: Callable[[Any], None] | None = None) -> int:
         """Send ``request``; ``callback(response)`` runs in :meth:`DdsBackend.spin`; returns the seq."""
@@ -404,6 +443,8 @@ class DdsBackend:
     def __init__(self, domain_id: int | None = None, config: CycloneConfig | str | None = None, *,
                  use_sim_time: bool = False, spin_margin_us: float = 0.0, enclave: str = "/") -> None:
         import os
+        if enclave == "/":  # a secure session's process (security.session.enclave_env), as rcl reads it
+            enclave = os.environ.get("ROS_SECURITY_ENCLAVE_OVERRIDE") or "/"
         self.domain_id = default_domain_id() if domain_id is None else int(domain_id)
         if config is None and not os.environ.get("CYCLONEDDS_URI"):
             config = loopback_config()

@@ -1,0 +1,136 @@
+"""A secure dds session (``session --backend dds --secure KEYSTORE``; issue 15, items 2 and 3 on loopback):
+every node, the recorder and the live view are dds processes in their enclaves (DDS Security through the
+cyclonedds 0.10.2 binding built against Debian's libddsc, ``./dev.sh setup --secure``).
+
+Real processes. While the session runs, an outside recorder without an enclave (our dds backend on the PyPI
+Cyclone, which has no security at all) records the domain and an outside publisher without an enclave sends
+``/wing/command``. The session's bag holds every message its processes published (read back with rosbags);
+the outside bag holds none of them; the plant rejected no command (the outsider's joint is unknown to it,
+so each of its commands that arrived would be rejected). The same run without ``--secure`` is the control
+arm: there the outsiders get through. Skipped where the secure binding is not set up."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from wingtunnel.security.keystore import create_session_keystore, enclave_dir
+from wingtunnel.security.session import secure_binding
+
+pytestmark = [pytest.mark.dds, pytest.mark.slow,
+              pytest.mark.skipif(secure_binding() is None, reason="no secure dds binding (./dev.sh setup "
+                                                                  "--secure)")]
+
+INTRUDER = Path(__file__).with_name("dds_intruder.py")
+
+
+def _bag_counts(bag: Path) -> tuple[dict[str, int], set[str]]:
+    """Messages per topic in ``bag`` (rosbags), and the joint names of its ``/wing/command`` messages."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    names: set[str] = set()
+    if not (bag / "metadata.yaml").is_file():
+        return {}, names
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        counts = {c.topic: 0 for c in r.connections}
+        for c, _, raw in r.messages():
+            counts[c.topic] += 1
+            if c.topic == "/wing/command":
+                names.update(r.deserialize(raw, c.msgtype).name)
+    return counts, names
+
+
+@pytest.mark.parametrize("secure", [True, False], ids=["secure", "open-control"])
+def test_secure_dds_session_records_everything_and_outsiders_get_nothing(tmp_path: Path, domain_id: int,
+                                                                         secure: bool) -> None:
+    ks = create_session_keystore(tmp_path / "keystore")
+    session_file = tmp_path / "session.yaml"
+    session_file.write_text(f"dds:\n  domain_id: {domain_id}\n", encoding="utf-8")
+    bag, outside = tmp_path / "bag", tmp_path / "outside"
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_SECURITY", "CYCLONEDDS_URI"))}
+    sess = subprocess.Popen(
+        [sys.executable, "-m", "wingtunnel", "session", str(session_file), "--backend", "dds",
+         *(["--secure", str(ks)] if secure else []), "--duration-s", "8", "--controller", "off",
+         "--airspeed-m-s", "30", "--bag", str(bag), "--json"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(4.0)  # the nodes are up and the run has started
+        sniffer = subprocess.Popen(
+            [sys.executable, "-m", "wingtunnel", "bag", "record", str(outside), "--backend", "dds",
+             "--domain-id", str(domain_id), "--duration-s", "5", "--json"],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        intruder = subprocess.run([sys.executable, str(INTRUDER), str(domain_id), "4"],
+                                  env=env, capture_output=True, text=True, timeout=60)
+        sniffer.communicate(timeout=60)
+        out, err = sess.communicate(timeout=120)
+    finally:
+        sess.kill()
+    assert sess.returncode == 0, err[-2000:]
+    summary = json.loads(out)
+    probe = json.loads(intruder.stdout.strip().splitlines()[-1])
+    assert probe["sent"] > 100
+    plant = summary["nodes"]["plant_sim"]
+    published = {row["topic"]: row["published"] for row in summary["topics"]}
+    counts, _ = _bag_counts(bag)
+    assert published["/wing/laser/tip_le"] > 3000
+    for topic, n in published.items():
+        if n:
+            got = counts.get(topic, 0)
+            assert (got == n) if secure else (got >= n), (topic, got, n)
+    outside_counts, outside_names = _bag_counts(outside)
+    if secure:
+        assert summary["security"] == {"keystore": str(ks.resolve()), "strategy": "Enforce", "backend": "dds"}
+        # the intruder's writer matched no session reader (only the other outsider, the sniffer), and the
+        # plant took none of its commands
+        assert probe["matched"] <= 1
+        assert plant["commands_rejected"] == 0  # joint "a" would be rejected: none arrived
+        assert plant["commands"] <= published["/wing/command"]  # the controller's (zeros: it is off)
+        # the outsider recorded none of the session's data: only the intruder's own commands, if anything
+        assert all(n == 0 for t, n in outside_counts.items() if t != "/wing/command"), outside_counts
+        assert outside_names <= {"a"}
+    else:
+        assert "security" not in summary
+        assert probe["matched"] >= 2 and plant["commands_rejected"] > 0  # the plant and the sniffer
+        assert outside_counts.get("/wing/actuators", 0) > 500
+
+
+PERMISSION_PROBE = r"""
+import sys
+from wingtunnel.transport.dds import DdsBackend
+be = DdsBackend(domain_id=int(sys.argv[1]))   # CYCLONEDDS_URI: the recorder's enclave
+node = be.create_node("recorder")
+node.create_subscription("sensor_msgs/msg/Range", "/wing/laser/tip_le", lambda m: None)
+print("subscribe ok", flush=True)
+try:
+    node.create_publisher("sensor_msgs/msg/JointState", "/wing/command")
+except Exception as exc:
+    print("refused:", type(exc).__name__, str(exc).splitlines()[0])
+else:
+    print("created")
+be.shutdown()
+"""
+
+
+def test_an_enrolled_process_cannot_write_what_its_permissions_do_not_grant(tmp_path: Path,
+                                                                            domain_id: int) -> None:
+    """The recorder's enclave may subscribe to the lasers but not publish ``/wing/command``: Cyclone's access
+    control refuses the writer (DDS_RETCODE_NOT_ALLOWED_BY_SECURITY) in a process set up exactly as a secure
+    session sets up its recorder (``enclave_env``)."""
+    from wingtunnel.security.session import enclave_env
+
+    ks = create_session_keystore(tmp_path / "keystore")
+    env = {**os.environ, **enclave_env(ks, "recorder", "dds", tmp_path, os.environ.get("PYTHONPATH", ""))}
+    assert str(enclave_dir(ks, "/wingtunnel/recorder").resolve()) in Path(
+        env["CYCLONEDDS_URI"].removeprefix("file://")).read_text()
+    r = subprocess.run([sys.executable, "-c", PERMISSION_PROBE, str(domain_id)], env=env, capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "subscribe ok" in r.stdout
+    assert "refused: DDSException [DDS_RETCODE_NOT_ALLOWED_BY_SECURITY]" in r.stdout, r.stdout
