@@ -55,7 +55,19 @@ def test_quick_json_contract(quick_result: dict) -> None:
         for f in fields:
             assert _number(r[key][f]), (key, f, r[key].get(f))
     assert _number(r["sweep_400_s"]) and r["sweep_400_s"] > 0
-    assert set(r["dds_loop"]) == {"500", "1000", "500_foxglove"}
+    from wingtunnel.security.session import secure_binding
+
+    secure = secure_binding() is not None
+    assert set(r["dds_loop"]) == {"500", "1000", "500_foxglove"} | ({"500_secure"} if secure else set())
+    cost = r["security_cost"]
+    if secure:  # issue 15: the same default session with DDS Security, side by side
+        assert r["dds_loop"]["500_secure"]["secure"] is True and r["dds_loop"]["500"]["secure"] is False
+        assert set(cost["cpu_fraction_secure"]) == set(cost["cpu_fraction_open"]) == {*NODES, "recorder"}
+        assert cost["cpu_total_secure"] == pytest.approx(sum(cost["cpu_fraction_secure"].values()))
+        assert _number(cost["latency_p99_us_secure"]) and cost["latency_p99_us_secure"] > 0
+        assert cost["messages_lost_secure"] is not None
+    else:
+        assert "skipped" in cost
     fg = r["dds_loop"]["500_foxglove"]
     # the live-view run: the bridge's CPU is counted; a client got tip laser samples, checked against the bag
     assert set(fg["cpu_fraction"]) == {*NODES, "recorder", "foxglove_bridge"}
@@ -68,7 +80,7 @@ def test_quick_json_contract(quick_result: dict) -> None:
             assert _number(loop[f]), (rate, f)
         assert 0.0 <= loop["deadline_miss_fraction"] <= 1.0
         assert loop["periods"] > 0  # the controller loop really ran
-        if rate == "500_foxglove":
+        if rate in ("500_foxglove", "500_secure"):
             continue
         # issue 13: each process's CPU beside its DDS floor (same keys), the recorder included
         assert not loop["floor_failures"], loop["floor_failures"]

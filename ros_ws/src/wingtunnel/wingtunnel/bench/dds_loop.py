@@ -88,7 +88,8 @@ def _probe_command(name: str, backend: str, params_file: Path, summary_file: Pat
 def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
                    realtime_priority: int | None = None,
                    node_params: dict[str, dict[str, Any]] | None = None,
-                   record: bool = True, floor: bool = True, foxglove: bool = False) -> dict[str, Any]:
+                   record: bool = True, floor: bool = True, foxglove: bool = False,
+                   secure: bool = False) -> dict[str, Any]:
     """One dds session at ``rate_hz`` for ``duration_s``: controller-loop figures, per-node resources.
 
     ``record``: with the session's bag recorder (its CPU is ``cpu_fraction["recorder"]``; every topic's
@@ -97,7 +98,8 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
     ``record``): the session runs with its live view (``--foxglove``; the bridge's CPU is
     ``cpu_fraction["foxglove_bridge"]``) and a Foxglove client (:mod:`wingtunnel.bench.foxglove_client`)
     subscribed to the tip lasers; ``foxglove_client`` compares what it received with the bag, and
-    ``foxglove_missing`` sums the samples it did not get.
+    ``foxglove_missing`` sums the samples it did not get. ``secure``: the same session with DDS Security
+    (``--secure``, a fresh keystore; needs ``./dev.sh setup --secure``).
     """
     from wingtunnel.nodes import session_run
 
@@ -105,6 +107,10 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
         raise ValueError("foxglove: the client's samples are checked against the bag (record=True)")
     bag_dir = Path(tempfile.mkdtemp(prefix="bag-", dir=fx.workdir)) / "bag" if record else None
     cfg = fx.session_config("dds", duration_s, rate_hz, bag_dir=bag_dir)
+    if secure:
+        from wingtunnel.security.keystore import create_session_keystore
+
+        cfg["security"]["keystore"] = str(create_session_keystore(Path(fx.workdir) / "keystore"))
     if realtime_priority is not None:  # 0: ordinary scheduling, no mlockall (comparison run)
         cfg["dds"]["realtime_priority"] = int(realtime_priority)
     probe_dir = Path(tempfile.mkdtemp(prefix="probe-", dir=fx.workdir))
@@ -204,6 +210,7 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
         "foreign_realtime_processes": foreign.summary(),
     }
     out["realtime_priority"] = int(cfg["dds"]["realtime_priority"])
+    out["secure"] = bool(secure)
     out["node_params"] = node_params or {}
     if record:
         rec = summary.get("recorder") or {}

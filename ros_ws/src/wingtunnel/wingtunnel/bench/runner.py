@@ -38,6 +38,24 @@ class BenchPlan:
                    design_repeats=7)
 
 
+def security_cost(open_run: dict[str, Any], secure_run: dict[str, Any]) -> dict[str, Any]:
+    """The default session with and without DDS Security, side by side (same rate and duration): CPU per
+    process [core], all processes together, controller latency p99 [us], deadline misses, messages lost."""
+    cpu_o, cpu_s = open_run.get("cpu_fraction", {}), secure_run.get("cpu_fraction", {})
+    return {
+        "cpu_fraction_open": dict(cpu_o),
+        "cpu_fraction_secure": dict(cpu_s),
+        "cpu_ratio": {k: cpu_s[k] / cpu_o[k] for k in cpu_s if cpu_o.get(k)},
+        "cpu_total_open": float(open_run.get("cpu_total_fraction", 0.0)),
+        "cpu_total_secure": float(secure_run.get("cpu_total_fraction", 0.0)),
+        "latency_p99_us_open": float(open_run.get("latency_p99_us", 0.0)),
+        "latency_p99_us_secure": float(secure_run.get("latency_p99_us", 0.0)),
+        "deadline_miss_fraction_open": float(open_run.get("deadline_miss_fraction", 1.0)),
+        "deadline_miss_fraction_secure": float(secure_run.get("deadline_miss_fraction", 1.0)),
+        "messages_lost_secure": secure_run.get("messages_lost"),
+    }
+
+
 def run_bench(quick: bool = False, *, dds: bool = True) -> dict[str, Any]:
     """Run the benchmarks; the result dict (what ``--json`` prints)."""
     from wingtunnel.bench.controller_step import bench_controller_step
@@ -83,6 +101,18 @@ def run_bench(quick: bool = False, *, dds: bool = True) -> dict[str, Any]:
             loops["500_foxglove"] = d
             log(f"foxglove client: {d.get('foxglove_received', 0)} tip laser samples, "
                 f"{d.get('foxglove_missing')} missing")
+            from wingtunnel.security.session import secure_binding
+
+            if secure_binding() is not None and "500" in loops:  # issue 15: what DDS Security costs
+                log(f"dds session at 500 Hz for {plan.dds_duration_s:g} s with --secure ...")
+                d = bench_dds_loop(fx, 500.0, plan.dds_duration_s, floor=False, secure=True)
+                loops["500_secure"] = d
+                result["security_cost"] = security_cost(loops["500"], d)
+                log("secure: cpu total {cpu_total_secure:.2f} vs {cpu_total_open:.2f} core, latency p99 "
+                    "{latency_p99_us_secure:.0f} vs {latency_p99_us_open:.0f} us".format(
+                        **result["security_cost"]))
+            else:
+                result["security_cost"] = {"skipped": "no secure dds binding (./dev.sh setup --secure)"}
             if not quick:  # what SCHED_FIFO + mlockall buy: the 1 kHz loop as ordinary processes
                 log(f"dds session at 1000 Hz for {plan.dds_duration_s:g} s, ordinary scheduling ...")
                 d = bench_dds_loop(fx, 1000.0, plan.dds_duration_s, realtime_priority=0, record=False,
