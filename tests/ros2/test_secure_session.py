@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from bag_counts import bag_counts
 from test_security_rclpy import PROBE, _env, _security_plugins
 
 from wingtunnel.security.keystore import create_session_keystore
@@ -25,23 +26,6 @@ from wingtunnel.transport import rclpy_available
 pytestmark = [pytest.mark.rclpy, pytest.mark.dds, pytest.mark.slow,
               pytest.mark.skipif(not rclpy_available(), reason="rclpy does not import (no ROS 2 Jazzy)"),
               pytest.mark.skipif(not _security_plugins(), reason="no DDS Security plugins in the ROS env")]
-
-
-def _bag_counts(bag: Path) -> tuple[dict[str, int], set[str]]:
-    """Messages per topic in ``bag`` (rosbags), and the joint names of its ``/wing/command`` messages."""
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
-    names: set[str] = set()
-    if not (bag / "metadata.yaml").is_file():
-        return {}, names
-    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
-        counts = {c.topic: 0 for c in r.connections}
-        for c, _, raw in r.messages():
-            counts[c.topic] += 1
-            if c.topic == "/wing/command":
-                names.update(r.deserialize(raw, c.msgtype).name)
-    return counts, names
 
 
 @pytest.mark.parametrize("secure", [True, False], ids=["secure", "open-control"])
@@ -80,13 +64,13 @@ def test_secure_session_records_everything_and_outsiders_get_nothing(ros_env: di
     published = {row["topic"]: row["published"] for row in summary["topics"]}
     # the session's own bag, read back by rosbags: every message its processes published (open: and the
     # intruder's commands too)
-    counts, _ = _bag_counts(bag)
+    counts, _ = bag_counts(bag)
     assert published["/wing/laser/tip_le"] > 3000
     for topic, n in published.items():
         if n:
             got = counts.get(topic, 0)
             assert (got == n) if secure else (got >= n), (topic, got, n)
-    outside_counts, outside_names = _bag_counts(outside)
+    outside_counts, outside_names = bag_counts(outside)
     if secure:
         assert summary["security"]["strategy"] == "Enforce"
         # the intruder's commands (names the plant does not know) never arrived; only the controller's did

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+from bag_counts import bag_counts
 
 from wingtunnel.security.keystore import create_session_keystore, enclave_dir
 from wingtunnel.security.session import secure_binding
@@ -28,23 +29,6 @@ pytestmark = [pytest.mark.dds, pytest.mark.slow,
                                                                   "--secure)")]
 
 INTRUDER = Path(__file__).with_name("dds_intruder.py")
-
-
-def _bag_counts(bag: Path) -> tuple[dict[str, int], set[str]]:
-    """Messages per topic in ``bag`` (rosbags), and the joint names of its ``/wing/command`` messages."""
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
-    names: set[str] = set()
-    if not (bag / "metadata.yaml").is_file():
-        return {}, names
-    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
-        counts = {c.topic: 0 for c in r.connections}
-        for c, _, raw in r.messages():
-            counts[c.topic] += 1
-            if c.topic == "/wing/command":
-                names.update(r.deserialize(raw, c.msgtype).name)
-    return counts, names
 
 
 @pytest.mark.parametrize("secure", [True, False], ids=["secure", "open-control"])
@@ -78,13 +62,13 @@ def test_secure_dds_session_records_everything_and_outsiders_get_nothing(tmp_pat
     assert probe["sent"] > 100
     plant = summary["nodes"]["plant_sim"]
     published = {row["topic"]: row["published"] for row in summary["topics"]}
-    counts, _ = _bag_counts(bag)
+    counts, _ = bag_counts(bag)
     assert published["/wing/laser/tip_le"] > 3000
     for topic, n in published.items():
         if n:
             got = counts.get(topic, 0)
             assert (got == n) if secure else (got >= n), (topic, got, n)
-    outside_counts, outside_names = _bag_counts(outside)
+    outside_counts, outside_names = bag_counts(outside)
     if secure:
         assert summary["security"] == {"keystore": str(ks.resolve()), "strategy": "Enforce", "backend": "dds"}
         # the intruder's writer matched no session reader (only the other outsider, the sniffer), and the
