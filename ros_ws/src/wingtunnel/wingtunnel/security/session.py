@@ -13,12 +13,14 @@ loopback settings plus a ``<Security>`` section with its enclave's files (docs/s
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from pathlib import Path
 
 from wingtunnel.errors import ConfigError
 from wingtunnel.security.policy import ENCLAVES
+from wingtunnel.transport.cyclone_config import CycloneConfig, write_config
 
 __all__ = ["ENCLAVE_OF", "SECURE_SITE_ENV", "enclave_env", "preflight", "secure_binding"]
 
@@ -36,21 +38,22 @@ def secure_binding() -> Path | None:
 
 
 def enclave_env(keystore: Path, process: str, backend: str = "rclpy", workdir: Path | None = None,
-                pythonpath: str = "") -> dict[str, str]:
+                pythonpath: str = "", config: CycloneConfig | None = None) -> dict[str, str]:
     """The environment variables that put ``process`` in its enclave of ``keystore``, enforced.
 
-    For a ``dds`` process also ``CYCLONEDDS_URI`` (its configuration, written to ``workdir``) and
-    ``PYTHONPATH`` (the secure binding first, then ``pythonpath``)."""
+    For a ``dds`` process also ``CYCLONEDDS_URI`` (its configuration, written to ``workdir``: ``config``,
+    default the loopback one, with the enclave's ``<Security>``) and ``PYTHONPATH`` (the secure binding
+    first, then ``pythonpath``)."""
     env = {"ROS_SECURITY_ENABLE": "true", "ROS_SECURITY_STRATEGY": "Enforce",
            "ROS_SECURITY_KEYSTORE": str(keystore), "ROS_SECURITY_ENCLAVE_OVERRIDE": ENCLAVE_OF[process]}
     if backend == "dds":
         from wingtunnel.security.keystore import enclave_dir
-        from wingtunnel.transport.cyclone_config import CycloneConfig, write_config
 
         site = secure_binding()
         if site is None:
             raise ConfigError("security: no secure binding for the dds backend (./dev.sh setup --secure)")
-        conf = CycloneConfig(security_dir=str(enclave_dir(keystore, ENCLAVE_OF[process])))
+        conf = dataclasses.replace(config or CycloneConfig(),
+                                   security_dir=str(enclave_dir(keystore, ENCLAVE_OF[process])))
         path = write_config(conf, None if workdir is None else workdir / f"{process}.cyclonedds.xml")
         env["CYCLONEDDS_URI"] = "file://" + str(path.resolve())
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(site), pythonpath) if p)
