@@ -82,7 +82,9 @@ def test_secure_dds_session_records_everything_and_outsiders_get_nothing(tmp_pat
     else:
         assert "security" not in summary
         assert probe["matched"] >= 2 and plant["commands_rejected"] > 0  # the plant and the sniffer
-        assert outside_counts.get("/wing/actuators", 0) > 500
+        # the sniffer (an ordinary process beside real-time ones) recorded the open session: 336 of its ~500
+        # actuator messages in one CI run, so any at all is the test, not a rate
+        assert outside_counts.get("/wing/actuators", 0) > 0
 
 
 PERMISSION_PROBE = r"""
