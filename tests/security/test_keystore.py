@@ -229,3 +229,101 @@ def test_session_secure_on_a_backend_without_security_is_a_one_line_error(keysto
     want = ("session.backend: dds cannot run a secure session" if backend == "dds" else
             "session.security.keystore: a secure session needs the dds or rclpy backend, not inproc")
     assert want in r.stderr
+
+
+def _resign(keystore: Path, xml_path: Path, new: bytes) -> None:
+    """Replace a signed document's domain range by ``new`` and sign it again with the keystore's permissions
+    CA (what ``ros2 security`` writes for the ``ROS_DOMAIN_ID`` it was run with)."""
+    import re
+
+    from wingtunnel.security import pki
+
+    text, n = re.subn(rb"<id_range>.*?</id_range>", new, xml_path.read_bytes(), flags=re.S)
+    assert n >= 1
+    xml_path.write_bytes(text)
+    signed = pki.smime_sign(pki.load_cert(keystore / "public/permissions_ca.cert.pem"),
+                            pki.load_key(keystore / "private/permissions_ca.key.pem"), text)
+    xml_path.with_suffix(".p7s").write_bytes(signed)
+
+
+def test_domain_ids_granted_by_id_and_range_as_dds_security_writes_them() -> None:
+    from wingtunnel.security.check import granted_domains
+
+    gov = (b"<dds><domain_access_rules><domain_rule><domains><id>3</id><id_range><min>10</min><max>12</max>"
+           b"</id_range></domains></domain_rule><domain_rule><domains><id_range><min>200</min></id_range>"
+           b"</domains></domain_rule></domain_access_rules></dds>")
+    perms = (b"<dds><permissions><grant name='a'><subject_name>CN=/a</subject_name><allow_rule><domains><id>0</id>"
+             b"</domains></allow_rule><deny_rule><domains><id>7</id></domains></deny_rule></grant>"
+             b"<grant name='b'><subject_name>CN=/b</subject_name><allow_rule><domains><id>9</id></domains>"
+             b"</allow_rule></grant></permissions></dds>")
+    g, p = granted_domains(gov, perms, "CN=/a")
+    assert g == {3, 10, 11, 12} | set(range(200, 233))  # an open-ended range runs to DDS's last domain id
+    assert p == {0}  # its allow rules only: not its deny rule, not another subject's grant
+    assert granted_domains(gov, perms, "CN=/c")[1] is None
+
+
+def test_a_keystore_for_one_domain_fixes_the_sessions_domain(keystore: Path, tmp_path: Path) -> None:
+    """A keystore made by ``ros2 security`` grants only its ``ROS_DOMAIN_ID`` (0 unless set): a session on it
+    runs in that domain when none is configured, and a configured other domain is a one-line error naming
+    the file (Cyclone would refuse the participant at start)."""
+    from wingtunnel.security.session import session_domain
+
+    procs = ["plant_sim", "controller"]
+    assert session_domain(keystore, procs, None, 117) == 117  # ours: 0..230, the session's free domain
+    assert session_domain(keystore, procs, 5, 117) == 5
+    bad = tmp_path / "ks"
+    shutil.copytree(keystore, bad, symlinks=True)
+    d = enclave_dir(bad, "/wingtunnel/controller")
+    _resign(bad, d / "permissions.xml", b"<id>42</id>")
+    check_enclave(bad, "/wingtunnel/controller", domain_id=42)
+    assert session_domain(bad, procs, None, 117) == 42
+    with pytest.raises(ConfigError, match=r"controller/permissions\.p7s: grants domain ids 42, not the "
+                                          r"session's 5 \(set dds\.domain_id"):
+        session_domain(bad, procs, 5, 117)
+    _resign(bad, bad / "enclaves/governance.xml", b"<id>0</id>")
+    with pytest.raises(ConfigError, match=r"plant_sim/governance\.p7s: grants domain ids 0, not the "
+                                          r"session's 42"):
+        check_enclave(bad, "/wingtunnel/plant_sim", domain_id=42)
+    with pytest.raises(ConfigError, match=r"grant no domain id in common"):
+        session_domain(bad, procs, None, 117)
+
+
+def test_policy_file_says_every_grant_in_sros2s_policy_format(tmp_path: Path) -> None:
+    """``wingtunnel security policy FILE``: the grants as an SROS2 policy (0.2.0) for ``ros2 security
+    generate_artifacts``. Read back with SROS2's documented mangling (topic ``/x`` -> ``rt/x``; a service
+    ``reply`` -> publish ``rr<name>Reply``, subscribe ``rq<name>Request``; ``request`` the other way), each
+    profile gives back its enclave's grant. That ``ros2 security`` itself produces the same permissions
+    from it is tests/ros2/test_security_interop.py (with a local Jazzy)."""
+    from wingtunnel.security.policy import enclave_grant
+
+    out = tmp_path / "wingtunnel.policy.xml"
+    r = subprocess.run([sys.executable, "-m", "wingtunnel", "security", "policy", str(out)],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    root = ET.parse(out).getroot()
+    assert root.tag == "policy" and root.get("version") == "0.2.0"
+    enclaves = root.findall("enclaves/enclave")
+    assert [e.get("path") for e in enclaves] == list(ENCLAVES)
+    for e in enclaves:
+        profile = e.find("profiles/profile")
+        assert profile is not None and profile.get("ns") == "/" and profile.get("node") == ENCLAVES[e.get("path")]
+        pub, sub = {"ros_discovery_info"}, {"ros_discovery_info"}  # SROS2 adds it for rmw_cyclonedds_cpp
+        for block in profile:
+            names = [n.text or "" for n in block]
+            assert all(n.startswith("/") for n in names)
+            if block.get("publish") == "ALLOW":
+                pub.update("rt" + n for n in names)
+            if block.get("subscribe") == "ALLOW":
+                sub.update("rt" + n for n in names)
+            if block.get("reply") == "ALLOW":
+                pub.update(f"rr{n}Reply" for n in names)
+                sub.update(f"rq{n}Request" for n in names)
+            if block.get("request") == "ALLOW":
+                pub.update(f"rq{n}Request" for n in names)
+                sub.update(f"rr{n}Reply" for n in names)
+        grant = enclave_grant(e.get("path") or "")
+        assert (sorted(pub), sorted(sub)) == (grant.publish, grant.subscribe), e.get("path")
+    r = subprocess.run([sys.executable, "-m", "wingtunnel", "security", "policy", str(tmp_path / "no/dir/x")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith("wingtunnel security: error: policy: cannot write ")

@@ -120,3 +120,43 @@ def test_an_enrolled_process_cannot_write_what_its_permissions_do_not_grant(tmp_
     assert r.returncode == 0, r.stderr[-2000:]
     assert "subscribe ok" in r.stdout
     assert "refused: DDSException [DDS_RETCODE_NOT_ALLOWED_BY_SECURITY]" in r.stdout, r.stdout
+
+
+def test_only_the_operator_enclave_deploys_a_secure_sessions_stopper(tmp_path: Path, domain_id: int) -> None:
+    """``wingtunnel stopper deploy --secure KEYSTORE`` reaches a secure session's stopper from the operator
+    enclave and deploys it; the same call without ``--secure`` (no enclave) does not even find the service.
+    The session runs far longer than the calls and is ended by SIGINT once they are done (its summary is
+    still printed), so the calls cannot race its end."""
+    import signal
+
+    ks = create_session_keystore(tmp_path / "keystore")
+    session_file = tmp_path / "session.yaml"
+    session_file.write_text(f"dds:\n  domain_id: {domain_id}\n", encoding="utf-8")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_SECURITY", "CYCLONEDDS_URI"))}
+    sess = subprocess.Popen(
+        [sys.executable, "-m", "wingtunnel", "session", str(session_file), "--backend", "dds", "--secure",
+         str(ks), "--duration-s", "600", "--controller", "off", "--airspeed-m-s", "30", "--json"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+    def call(*extra: str, timeout_s: float) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "wingtunnel", "stopper", "deploy", "--domain-id",
+                               str(domain_id), "--timeout-s", str(timeout_s), "--json", *extra],
+                              env=env, capture_output=True, text=True, timeout=180)
+
+    try:
+        ok = call("--secure", str(ks), timeout_s=60)  # waits for the session's stopper to come up
+        outsider = call(timeout_s=5)  # the session is up now: the stopper is there, for enrolled callers
+        sess.send_signal(signal.SIGINT)
+        out, err = sess.communicate(timeout=120)
+    finally:
+        if sess.poll() is None:
+            os.killpg(sess.pid, signal.SIGKILL)
+    assert ok.returncode == 0 and json.loads(ok.stdout)["success"], ok.stdout + ok.stderr
+    assert outsider.returncode == 2, outsider.stdout + outsider.stderr
+    assert "no /stopper/deploy service" in outsider.stderr and "Traceback" not in outsider.stderr
+    assert sess.returncode == 130, err[-2000:]
+    summary = json.loads(out)
+    assert summary["security"]["backend"] == "dds"
+    assert summary["stopper_cause"] == "manual"
+    deploys = [e for e in summary["nodes"]["stopper"]["events"] if e["kind"] == "deploy"]
+    assert [e["cause"] for e in deploys] == ["manual"]  # the operator's

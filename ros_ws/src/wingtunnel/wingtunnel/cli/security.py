@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import argparse
 
-HELP = "DDS Security keystores (SROS2 layout): create-keystore DIR, create-enclave DIR ENCLAVE|all, check DIR"
+HELP = ("DDS Security keystores (SROS2 layout): create-keystore DIR, create-enclave DIR ENCLAVE|all, check DIR, "
+        "policy [FILE]")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,6 +24,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     ck = sub.add_parser("check", help="would the enclaves start? one line naming the file when not")
     ck.add_argument("dir", help="the keystore")
     ck.add_argument("enclave", nargs="?", default="all", help="one enclave, or all (default)")
+    po = sub.add_parser("policy", help="the enclaves' permissions as an SROS2 policy file, for ros2 security "
+                                       "generate_artifacts -k KEYSTORE -p FILE")
+    po.add_argument("file", nargs="?", default="-", help="where to write it (default: standard output)")
     for q in (ks, en):
         q.add_argument("--valid-days", type=float, default=3650.0, help="certificate validity (default 3650)")
 
@@ -31,6 +35,23 @@ def run(args: argparse.Namespace) -> int:
     from wingtunnel.errors import ConfigError
     from wingtunnel.security import keystore
 
+    if args.action == "policy":
+        import sys
+        from pathlib import Path
+
+        from wingtunnel.security.policy import sros2_policy_xml
+
+        text = sros2_policy_xml()
+        if args.file == "-":
+            sys.stdout.buffer.write(text)
+            return 0
+        try:
+            Path(args.file).write_bytes(text)
+        except OSError as exc:
+            raise ConfigError(f"policy: cannot write {args.file}: {exc.strerror}") from None
+        print(f"policy {args.file}: {len(keystore.all_enclaves())} enclaves; next: ros2 security "
+              f"generate_artifacts -k KEYSTORE -p {args.file}")
+        return 0
     if args.action == "check":
         from wingtunnel.security.check import check_enclave
 

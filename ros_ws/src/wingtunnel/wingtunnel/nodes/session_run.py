@@ -239,12 +239,14 @@ def run_session(
     if bag is not None:
         _preflight(bag, cfg, sensors)
     keystore: Path | None = None
+    domain: int | None = cfg["dds"]["domain_id"]
     if cfg["security"]["keystore"]:
-        from wingtunnel.security.session import preflight
+        from wingtunnel.security.session import preflight, session_domain
 
         processes = (["plant_sim", "controller"] + (["stopper"] if cfg["stopper"]["enabled"] else [])
                      + (["recorder"] if bag is not None else []) + (["live"] if live else []))
         keystore = preflight(cfg["security"]["keystore"], {"backend": backend, **mixed}, processes)
+        domain = session_domain(keystore, processes, cfg["dds"]["domain_id"], free_domain_id())
     with tempfile.TemporaryDirectory(prefix="wingtunnel-schedule-") as work:
         schedule = Path(work) / "controller.schedule.npz"
         if params["controller"]["compensator"] == "lqg" and params["controller"]["mode"] != "off":
@@ -254,7 +256,7 @@ def run_session(
                 out = _run_inproc(cfg, params, sensors, bag, progress, live)
             else:
                 out = _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command,
-                                     keystore)
+                                     keystore, domain)
         if schedule.is_file() and out.get("bag") and Path(out["bag"]).is_dir():
             import shutil
 
@@ -371,7 +373,8 @@ def expected_subscribers(params: dict[str, dict[str, Any]], sensors: list[str], 
 
 
 def session_env(domain_id: int) -> dict[str, str]:
-    """Node process environment: private domain, loopback Cyclone (backend default), 1 BLAS thread."""
+    """Node process environment: private domain, 1 BLAS thread (the caller sets the loopback Cyclone's
+    ``CYCLONEDDS_URI``)."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env[PARENT_ENV] = str(os.getpid())  # the children stop when this process dies (nodes.lifeline)
@@ -416,10 +419,13 @@ def _run_processes(
     live: tuple[int, str] | None = None,
     command: Callable[..., list[str]] | None = None,
     keystore: Path | None = None,
+    domain_id: int | None = None,
 ) -> dict[str, Any]:
-    """The session's processes; ``keystore`` (checked by the caller): each runs in its enclave."""
+    """The session's processes; ``keystore`` (checked by the caller): each runs in its enclave; in domain
+    ``domain_id`` (default ``dds.domain_id``, else a free one)."""
     command = command or node_command  # module global: monkeypatching it still works
-    domain = cfg["dds"]["domain_id"] if cfg["dds"]["domain_id"] is not None else free_domain_id()
+    domain = domain_id if domain_id is not None else (
+        cfg["dds"]["domain_id"] if cfg["dds"]["domain_id"] is not None else free_domain_id())
     env = session_env(domain)
 
     def env_of(process: str, process_backend: str, workdir: Path) -> dict[str, str]:
@@ -442,6 +448,13 @@ def _run_processes(
     interrupted = False
     with tempfile.TemporaryDirectory(prefix="wingtunnel-session-") as tmp:
         tmpd = Path(tmp)
+        # every process on the session's loopback Cyclone configuration, rclpy ones too: rmw's own default
+        # (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) advertises the host's first other interface, which a
+        # loopback-only participant (a ROS tool set up as docs/ros2.md says, a secure dds node) drops
+        from wingtunnel.transport.cyclone_config import loopback_config, write_config
+
+        xml = write_config(loopback_config(), tmpd / "cyclonedds.xml")
+        env["CYCLONEDDS_URI"] = "file://" + str(xml.resolve())
         procs: dict[str, subprocess.Popen[bytes]] = {}
         rec: subprocess.Popen[bytes] | None = None
         bridge: subprocess.Popen[bytes] | None = None

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import topics as tp
 
-__all__ = ["ENCLAVES", "Grant", "enclave_grant", "governance_xml", "permissions_xml"]
+__all__ = ["ENCLAVES", "Grant", "enclave_grant", "governance_xml", "permissions_xml", "sros2_policy_xml"]
 
 _SCHEMA = "http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_{}.xsd"
 _LASERS = "rt" + tp.LASER_PATTERN.split("{", 1)[0] + "*"
@@ -145,4 +145,39 @@ def permissions_xml(grant: Grant, not_before: datetime.datetime, not_after: date
         for name in names:
             ET.SubElement(topics, "topic").text = name
     ET.SubElement(g, "default").text = "DENY"
+    return _text(root)
+
+
+def sros2_policy_xml(enclaves: list[str] | None = None) -> bytes:
+    """The same grants as an SROS2 policy document (format 0.2.0), for ``ros2 security generate_artifacts
+    -k KEYSTORE -p FILE``: a keystore made by ROS 2's own tools with the topic table's permissions.
+
+    Each enclave is one profile (``ns="/"``, its node name) with absolute names: ``rt/x`` becomes topic
+    ``/x``; a service the enclave serves (it subscribes ``rq<name>Request`` and publishes
+    ``rr<name>Reply``) is ``reply``; one it calls is ``request``. ``ros_discovery_info`` is not in the
+    document: SROS2 adds it for rmw_cyclonedds_cpp."""
+    root = ET.Element("policy", {"version": "0.2.0"})
+    ens = ET.SubElement(root, "enclaves")
+    for enclave in enclaves or list(ENCLAVES):
+        grant = enclave_grant(enclave)
+        pub, sub = set(grant.publish) - {"ros_discovery_info"}, set(grant.subscribe) - {"ros_discovery_info"}
+        reply = sorted(n[2:-5] for n in pub if n.startswith("rr") and n.endswith("Reply")
+                       and f"rq{n[2:-5]}Request" in sub)
+        request = sorted(n[2:-7] for n in pub if n.startswith("rq") and n.endswith("Request")
+                         and f"rr{n[2:-7]}Reply" in sub)
+        pub -= {f"rr{n}Reply" for n in reply} | {f"rq{n}Request" for n in request}
+        sub -= {f"rq{n}Request" for n in reply} | {f"rr{n}Reply" for n in request}
+        if any(not n.startswith("rt/") for n in pub | sub):  # a grant this format cannot say: a bug here
+            raise ValueError(f"{enclave}: not expressible as an SROS2 policy: "
+                             f"{sorted(n for n in pub | sub if not n.startswith('rt/'))}")
+        profile = ET.SubElement(
+            ET.SubElement(ET.SubElement(ens, "enclave", {"path": enclave}), "profiles"), "profile",
+            {"ns": "/", "node": ENCLAVES[enclave]})
+        for kind, attr, names in (("topics", "publish", sorted(n[2:] for n in pub)),
+                                  ("topics", "subscribe", sorted(n[2:] for n in sub)),
+                                  ("services", "reply", reply), ("services", "request", request)):
+            if names:
+                block = ET.SubElement(profile, kind, {attr: "ALLOW"})
+                for name in names:
+                    ET.SubElement(block, kind[:-1]).text = name
     return _text(root)

@@ -22,19 +22,35 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.security.policy import ENCLAVES
 from wingtunnel.transport.cyclone_config import CycloneConfig, write_config
 
-__all__ = ["ENCLAVE_OF", "SECURE_SITE_ENV", "enclave_env", "preflight", "secure_binding"]
+__all__ = ["ENCLAVE_OF", "SECURE_SITE_ENV", "enclave_env", "preflight", "secure_binding", "session_domain"]
 
 SECURE_SITE_ENV = "WINGTUNNEL_SECURE_SITE"
 """Where the security-capable binding is (default ``<venv>/secure-site``: ``./dev.sh setup --secure``)."""
 
-ENCLAVE_OF: dict[str, str] = {e.rsplit("/", 1)[1]: e for e in ENCLAVES if e != "/wingtunnel/operator"}
-"""Session process (plant_sim, controller, stopper, recorder, live) -> its enclave (from the policy's)."""
+ENCLAVE_OF: dict[str, str] = {e.rsplit("/", 1)[1]: e for e in ENCLAVES}
+"""Process (plant_sim, controller, stopper, recorder, live; operator: ``wingtunnel stopper``) -> its enclave
+(from the policy's)."""
 
 
 def secure_binding() -> Path | None:
     """The directory with the security-capable ``cyclonedds`` binding, or ``None`` when it is not set up."""
     site = Path(os.environ.get(SECURE_SITE_ENV) or Path(sys.prefix) / "secure-site")
     return site if any((site / "cyclonedds").glob("_clayer*.so")) else None
+
+
+SECURE_PLUGINS_ENV = "WINGTUNNEL_DDS_SECURITY_PLUGINS"
+"""Directory of the secure binding's DDS Security plugins (default: Debian's ``libddsc0debian``)."""
+
+
+def secure_plugins() -> Path | None:
+    """The directory of the DDS Security plugins of the secure binding's Cyclone (Debian's libddsc), or
+    ``None`` when not found (then Cyclone looks them up by name)."""
+    if os.environ.get(SECURE_PLUGINS_ENV):
+        return Path(os.environ[SECURE_PLUGINS_ENV])
+    for root in ("/usr/lib", "/lib"):
+        for hit in sorted(Path(root).glob("*/libddsc0debian/libdds_security_auth.so")):
+            return hit.parent
+    return None
 
 
 def enclave_env(keystore: Path, process: str, backend: str = "rclpy", workdir: Path | None = None,
@@ -52,8 +68,10 @@ def enclave_env(keystore: Path, process: str, backend: str = "rclpy", workdir: P
         site = secure_binding()
         if site is None:
             raise ConfigError("security: no secure binding for the dds backend (./dev.sh setup --secure)")
+        plugins = secure_plugins()
         conf = dataclasses.replace(config or CycloneConfig(),
-                                   security_dir=str(enclave_dir(keystore, ENCLAVE_OF[process])))
+                                   security_dir=str(enclave_dir(keystore, ENCLAVE_OF[process])),
+                                   security_plugins=None if plugins is None else str(plugins))
         path = write_config(conf, None if workdir is None else workdir / f"{process}.cyclonedds.xml")
         env["CYCLONEDDS_URI"] = "file://" + str(path.resolve())
         env["PYTHONPATH"] = os.pathsep.join(p for p in (str(site), pythonpath) if p)
@@ -82,3 +100,25 @@ def preflight(keystore: str, backends: dict[str, str], processes: list[str]) -> 
     for p in processes:
         check_enclave(ks, ENCLAVE_OF[p])
     return ks
+
+
+def session_domain(keystore: Path, processes: list[str], configured: int | None, default: int) -> int:
+    """The domain a secure session runs in: ``configured`` (``dds.domain_id``) when set, which every
+    process's enclave must grant (else a one-line error naming the file); else ``default`` (the session's
+    free domain) when they all grant it; else the lowest id they all grant. A keystore made by
+    ``ros2 security`` grants only the ``ROS_DOMAIN_ID`` it was made with (0 unless set)."""
+    from wingtunnel.security.check import verify_enclave
+
+    if configured is not None:
+        for p in processes:
+            verify_enclave(keystore, ENCLAVE_OF[p], domain_id=configured)
+        return configured
+    shared: set[int] | None = None
+    for p in processes:
+        ids = verify_enclave(keystore, ENCLAVE_OF[p])[1]
+        shared = ids if shared is None else shared & ids
+    if not shared:
+        raise ConfigError(f"session.security.keystore: {keystore}: the enclaves of {', '.join(processes)} "
+                          "grant no domain id in common (wingtunnel security check; ros2 security grants "
+                          "the ROS_DOMAIN_ID each was made with)")
+    return default if default in shared else min(shared)

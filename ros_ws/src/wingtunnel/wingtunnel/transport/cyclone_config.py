@@ -43,6 +43,11 @@ class CycloneConfig:
     security_dir
         An SROS2 enclave directory (``KEYSTORE/enclaves/wingtunnel/<name>``): adds DDS Security with its
         identity, permissions and governance (:func:`security_xml`); needs a Cyclone built with security.
+    security_plugins
+        Directory of the DDS Security plugin libraries (``libdds_security_auth.so`` ...) that belong to the
+        process's Cyclone; ``None``: found by name on the library path. Named in full so that a
+        ``LD_LIBRARY_PATH`` with another Cyclone's plugins first (a sourced ROS 2) cannot load those into
+        this Cyclone (a crash: two Cyclones in one process).
     """
 
     interfaces: tuple[str, ...] = ("lo",)
@@ -52,6 +57,7 @@ class CycloneConfig:
     extra_xml: str = ""
     environment: Mapping[str, str] = field(default_factory=dict)
     security_dir: str | None = None
+    security_plugins: str | None = None
 
     @property
     def loopback_only(self) -> bool:
@@ -70,7 +76,7 @@ class CycloneConfig:
             "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
             f"<MaxAutoParticipantIndex>{int(self.max_auto_participant_index)}</MaxAutoParticipantIndex>"
             f"<Peers>{peers}</Peers></Discovery>"
-            f"{security_xml(self.security_dir) if self.security_dir else ''}"
+            f"{security_xml(self.security_dir, self.security_plugins) if self.security_dir else ''}"
             f"{self.extra_xml}"
             "</Domain></CycloneDDS>\n"
         )
@@ -81,17 +87,19 @@ SECURITY_FILES = ("identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca
 """What an enclave directory must hold for :func:`security_xml` (the files rmw_cyclonedds reads)."""
 
 
-def security_xml(enclave_dir: str | Path) -> str:
+def security_xml(enclave_dir: str | Path, plugin_dir: str | Path | None = None) -> str:
     """Cyclone's ``<Security>`` section for one SROS2 enclave directory: the built-in authentication,
     access control and cryptography plugins with that enclave's files (as rmw_cyclonedds_cpp configures
-    them from ``ROS_SECURITY_*``)."""
+    them from ``ROS_SECURITY_*``); the plugins from ``plugin_dir`` when given, else by name."""
     d = Path(enclave_dir).resolve()
+    where = "" if plugin_dir is None else str(Path(plugin_dir).resolve()) + "/lib"
 
     def uri(name: str) -> str:
         return "file:" + str(d / name)
 
     def lib(kind: str, short: str) -> str:
-        return (f'<Library path="dds_security_{short}" initFunction="init_{kind}" '
+        name = f"dds_security_{short}" if not where else f"{where}dds_security_{short}.so"
+        return (f'<Library path={quoteattr(name)} initFunction="init_{kind}" '
                 f'finalizeFunction="finalize_{kind}"/>')
 
     return (
