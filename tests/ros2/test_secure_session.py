@@ -37,9 +37,8 @@ def test_secure_session_records_everything_and_outsiders_get_nothing(ros_env: di
     session_file = tmp_path / "session.yaml"
     session_file.write_text(f"dds:\n  domain_id: {domain_id}\n", encoding="utf-8")
     bag, outside = tmp_path / "bag", tmp_path / "outside"
-    # everyone discovers as a session's processes do (rmw's own configuration on loopback; an rclpy
-    # participant with our loopback XML was not seen to reach the session's rclpy nodes)
-    env = {k: v for k, v in _env(ros_env, None, None).items() if k != "CYCLONEDDS_URI"}
+    # the outsiders on the session's own network: the loopback Cyclone XML every session process uses
+    env = _env(ros_env, None, None)
     sess = subprocess.Popen(
         [sys.executable, "-m", "wingtunnel", "session", str(session_file), "--backend", "rclpy",
          *(["--secure", str(ks)] if secure else []), "--duration-s", "8", "--controller", "off",
