@@ -70,8 +70,8 @@ def test_ros2_security_makes_the_topic_tables_permissions_from_our_policy(tmp_pa
         grant = enclave_grant(enclave)
         assert (sorted(pub), sorted(sub)) == (grant.publish, grant.subscribe), enclave
         assert {i.text for i in root.iter("id")} == {str(domain_id)}  # what ros2 security grants
-    r = subprocess.run([sys.executable, "-m", "wingtunnel", "security", "check", str(ks)], capture_output=True,
-                       text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-m", "wingtunnel", "security", "check", str(ks)],
+                       capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.count(": ok (") == len(ENCLAVES), r.stdout + r.stderr
     ours = create_session_keystore(tmp_path / "ours")
     r = subprocess.run(["ros2", "security", "list_enclaves", str(ours)], env=ros_env, capture_output=True,

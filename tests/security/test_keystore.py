@@ -252,8 +252,8 @@ def test_domain_ids_granted_by_id_and_range_as_dds_security_writes_them() -> Non
     gov = (b"<dds><domain_access_rules><domain_rule><domains><id>3</id><id_range><min>10</min><max>12</max>"
            b"</id_range></domains></domain_rule><domain_rule><domains><id_range><min>200</min></id_range>"
            b"</domains></domain_rule></domain_access_rules></dds>")
-    perms = (b"<dds><permissions><grant name='a'><subject_name>CN=/a</subject_name><allow_rule><domains><id>0</id>"
-             b"</domains></allow_rule><deny_rule><domains><id>7</id></domains></deny_rule></grant>"
+    perms = (b"<dds><permissions><grant name='a'><subject_name>CN=/a</subject_name><allow_rule><domains>"
+             b"<id>0</id></domains></allow_rule><deny_rule><domains><id>7</id></domains></deny_rule></grant>"
              b"<grant name='b'><subject_name>CN=/b</subject_name><allow_rule><domains><id>9</id></domains>"
              b"</allow_rule></grant></permissions></dds>")
     g, p = granted_domains(gov, perms, "CN=/a")
@@ -306,7 +306,8 @@ def test_policy_file_says_every_grant_in_sros2s_policy_format(tmp_path: Path) ->
     assert [e.get("path") for e in enclaves] == list(ENCLAVES)
     for e in enclaves:
         profile = e.find("profiles/profile")
-        assert profile is not None and profile.get("ns") == "/" and profile.get("node") == ENCLAVES[e.get("path")]
+        assert profile is not None and profile.get("ns") == "/"
+        assert profile.get("node") == ENCLAVES[e.get("path") or ""]
         pub, sub = {"ros_discovery_info"}, {"ros_discovery_info"}  # SROS2 adds it for rmw_cyclonedds_cpp
         for block in profile:
             names = [n.text or "" for n in block]

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import argparse
 
-HELP = ("DDS Security keystores (SROS2 layout): create-keystore DIR, create-enclave DIR ENCLAVE|all, check DIR, "
-        "policy [FILE]")
+HELP = ("DDS Security keystores (SROS2 layout): create-keystore DIR, create-enclave DIR ENCLAVE|all, "
+        "check DIR, policy [FILE]")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -51,7 +51,8 @@ def _run_in_operator_enclave(args: argparse.Namespace) -> int:
         raise ConfigError(f"--secure: {ks} is not a directory (the session's keystore)")
     check_enclave(ks, "/wingtunnel/operator", domain_id=args.domain_id)
     with tempfile.TemporaryDirectory(prefix="wingtunnel-operator-") as tmp:
-        env = {**os.environ, **enclave_env(ks, "operator", "dds", Path(tmp), os.environ.get("PYTHONPATH", ""))}
+        path = os.environ.get("PYTHONPATH", "")
+        env = {**os.environ, **enclave_env(ks, "operator", "dds", Path(tmp), path)}
         cmd = [sys.executable, "-m", "wingtunnel", "stopper", args.action, "--timeout-s", str(args.timeout_s),
                *(["--domain-id", str(args.domain_id)] if args.domain_id is not None else []),
                *(["--json"] if args.json else [])]

@@ -135,8 +135,9 @@ def verify_enclave(keystore: Path | str, enclave: str, now: datetime.datetime | 
     for name, ids in (("governance.p7s", gov_ids), ("permissions.p7s", perm_ids)):
         if domain_id is not None and domain_id not in ids:
             raise ConfigError(
-                f"{d / name}: grants domain ids {_ids(ids)}, not the session's {domain_id} (set dds.domain_id "
-                f"to one it grants, or make the keystore for it: ROS_DOMAIN_ID={domain_id} ros2 security ...)")
+                f"{d / name}: grants domain ids {_ids(ids)}, not the session's {domain_id} (set "
+                f"dds.domain_id to one it grants, or make the keystore for it: ROS_DOMAIN_ID={domain_id} "
+                "ros2 security ...)")
     return d, gov_ids & perm_ids
 
 
