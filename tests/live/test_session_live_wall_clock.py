@@ -22,7 +22,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from test_live_server import RANGE, SUBPROTOCOLS, Client
 
-from wingtunnel.nodes.realtime import bridge_priority
+from wingtunnel.nodes.realtime import bridge_priority, recorder_priority
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
@@ -76,6 +76,9 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
     node_rt = summary["nodes"]["plant_sim"]["realtime"]
     assert summary["foxglove"]["realtime"] == (
         "none" if node_rt == "none" else f"fifo:{bridge_priority(int(node_rt.split(':')[1]))}")
+    # and the recorder, set by itself before its threads start (not from outside after its start)
+    assert summary["recorder"]["realtime"] == (
+        "none" if node_rt == "none" else f"fifo:{recorder_priority(int(node_rt.split(':')[1]))}")
     assert not summary["stopper_deployed"], (summary["stopper_cause"], summary["stopper_deployed_at_s"],
                                              summary["controller"], summary["plant"])
 

@@ -265,8 +265,12 @@ def record_main(args: Any) -> int:
     from wingtunnel.errors import ConfigError
     from wingtunnel.msgs.topics import topic_spec
     from wingtunnel.nodes.lifeline import die_with_parent
+    from wingtunnel.nodes.realtime import make_realtime
 
     die_with_parent()  # started by a session: close the bag and stop when the session process dies
+    # before the backend starts its threads, which inherit it (set from outside after the start, DDS's
+    # receive threads could already run at ordinary priority)
+    realtime = make_realtime(int(getattr(args, "realtime_priority", 0) or 0))
     try:
         from wingtunnel.transport import create_backend
     except ImportError:
@@ -319,7 +323,8 @@ def record_main(args: Any) -> int:
         except Exception:  # pragma: no cover - best effort
             pass
     result = {"bag": str(recorder.bag_dir), "topics": {r.topic: r.recorded for r in rows},
-              "rows": [r.as_dict() for r in rows], "errors": recorder.errors, **cpu.figures()}
+              "rows": [r.as_dict() for r in rows], "errors": recorder.errors, **cpu.figures(),
+              "realtime": realtime}
     if args.json:
         print(json.dumps(result))
     else:

@@ -39,6 +39,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     rec.add_argument("--domain-id", type=int, default=None, help="DDS domain (default: ROS_DOMAIN_ID)")
     rec.add_argument("--node-params", nargs="*", default=[], metavar="NODE=FILE.json",
                      help="parameters of the session's nodes, stored in the bag for `wingtunnel replay`")
+    rec.add_argument("--realtime-priority", type=int, default=0, metavar="P",
+                     help="SCHED_FIFO priority 1..99 where permitted, set before any thread starts "
+                     "(0: ordinary)")
     rec.add_argument("--json", action="store_true", help="print the final counts as one JSON object")
 
 

@@ -29,7 +29,7 @@ from wingtunnel.config.session import node_parameters
 from wingtunnel.errors import ConfigError
 from wingtunnel.nodes.lifeline import PARENT_ENV, signals_as_interrupt, signals_handled
 from wingtunnel.nodes.models import laser_names
-from wingtunnel.nodes.realtime import bridge_priority, make_realtime, recorder_priority
+from wingtunnel.nodes.realtime import bridge_priority, recorder_priority
 
 __all__ = [
     "detection_latency_s",
@@ -482,6 +482,9 @@ def _run_processes(
                     "--json",
                     "--sensors",
                     *sensors,
+                    # just below the nodes, set by the recorder itself before its threads start
+                    "--realtime-priority",
+                    str(recorder_priority(rt_prio)),
                     "--node-params",
                     *(f"{n}={tmpd / f'{n}.params.json'}" for n in order),
                 ]
@@ -489,7 +492,6 @@ def _run_processes(
                     cmd, env=env_of("recorder", rec_backend, tmpd), stdout=subprocess.PIPE,
                     stderr=(tmpd / "bag_recorder.log").open("wb")
                 )
-                make_realtime(recorder_priority(rt_prio), pid=rec.pid)  # the recorder: just below the nodes
             if live is not None:  # Foxglove bridge process, like the recorder
                 cmd = [
                     sys.executable,
@@ -558,7 +560,8 @@ def _run_processes(
                 bag_info = json.loads(out.strip().splitlines()[-1])
             except (ValueError, IndexError):
                 bag_info = {"bag": str(bag), "rows": None}
-            recorder_figures = {k: bag_info.get(k) for k in ("cpu_s", "run_wall_s", "cpu_fraction")}
+            recorder_figures = {k: bag_info.get(k)
+                                for k in ("cpu_s", "run_wall_s", "cpu_fraction", "realtime")}
             if bag_info.get("rows"):
                 from wingtunnel.bags.recorder import reconcile
 
