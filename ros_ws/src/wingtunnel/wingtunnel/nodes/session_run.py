@@ -437,7 +437,15 @@ def _run_processes(
         return {**env, **enclave_env(keystore, process, process_backend, workdir, env.get("PYTHONPATH", ""))}
 
     print(f"wingtunnel session: {backend} domain {domain} (manual deploy / reset: wingtunnel stopper "
-          f"deploy|reset --domain-id {domain})", file=sys.stderr)
+          f"deploy|reset --domain-id {domain}{' --secure KEYSTORE' if keystore is not None else ''})",
+          file=sys.stderr)
+    if keystore is None:
+        from wingtunnel.transport.cyclone_config import tools_config
+
+        tools = tools_config()  # every process of the session is on the loopback configuration: tools too
+        if tools is not None:
+            print(f"wingtunnel session: ROS 2 tools: ROS_DOMAIN_ID={domain} CYCLONEDDS_URI=file://{tools} "
+                  "ros2 topic list", file=sys.stderr)
     start_timeout = cfg["dds"]["start_timeout_s"]
     rt_prio = cfg["dds"]["realtime_priority"]  # both wall-clock backends: the loops are ours on each
     wall_clock_parameters(cfg, params)

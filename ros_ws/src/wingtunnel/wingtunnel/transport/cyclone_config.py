@@ -158,3 +158,26 @@ def dds_environment(config: CycloneConfig, domain_id: int, path: str | Path | No
         env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
     env.update(config.environment)
     return env
+
+
+TOOLS_CONFIG_ENV = "WINGTUNNEL_TOOLS_CYCLONEDDS_XML"
+"""Where :func:`tools_config` writes the loopback configuration for ROS 2 tools (default: ``~/.cache``)."""
+
+
+def tools_config() -> Path | None:
+    """The sessions' loopback configuration as a file for ROS 2 tools: ``CYCLONEDDS_URI=file://<it>``
+    makes ``ros2 topic list`` (and any rclpy or dds process) discover a session's processes, which are all
+    on it. Written (again) at ``$WINGTUNNEL_TOOLS_CYCLONEDDS_XML`` or
+    ``~/.cache/wingtunnel/cyclonedds-loopback.xml``; ``None`` when that cannot be written."""
+    path = Path(os.environ.get(TOOLS_CONFIG_ENV) or Path.home() / ".cache" / "wingtunnel"
+                / "cyclonedds-loopback.xml")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        text = loopback_config().xml()
+        if not path.is_file() or path.read_text(encoding="utf-8") != text:
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(text, encoding="utf-8")
+            tmp.replace(path)  # whole, for a tool reading it meanwhile
+    except OSError:
+        return None
+    return path.resolve()
