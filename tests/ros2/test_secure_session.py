@@ -20,6 +20,7 @@ import pytest
 from bag_counts import bag_counts
 from test_security_rclpy import PROBE, _env, _security_plugins
 
+from wingtunnel.nodes.realtime import recorder_priority
 from wingtunnel.security.keystore import create_session_keystore
 from wingtunnel.transport import rclpy_available
 
@@ -48,7 +49,11 @@ def test_secure_session_records_everything_and_outsiders_get_nothing(ros_env: di
         time.sleep(4.0)  # the nodes are up and the run has started
         sniffer = subprocess.Popen(
             [sys.executable, "-m", "wingtunnel", "bag", "record", str(outside), "--backend", "dds",
-             "--domain-id", str(domain_id), "--duration-s", "5", "--json"],
+             "--domain-id", str(domain_id), "--duration-s", "8", "--json",
+             # to the session's end, even when its nodes were slow to start; and real-time like the session's
+             # own recorder: in CI the open arm's sniffer got 336 of ~500 actuator messages once, none of
+             # the plant's another time (at ordinary priority beside the session's real-time processes)
+             "--realtime-priority", str(recorder_priority(20))],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         intruder = subprocess.run([sys.executable, str(PROBE), "pub", "/wing/command", "4"],
                                   env=env, capture_output=True, text=True, timeout=60)
