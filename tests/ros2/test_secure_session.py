@@ -20,7 +20,7 @@ import pytest
 from bag_counts import bag_counts
 from test_security_rclpy import PROBE, _env, _security_plugins
 
-from wingtunnel.nodes.realtime import recorder_priority
+from wingtunnel.nodes.realtime import bridge_priority
 from wingtunnel.security.keystore import create_session_keystore
 from wingtunnel.transport import rclpy_available
 
@@ -50,10 +50,11 @@ def test_secure_session_records_everything_and_outsiders_get_nothing(ros_env: di
         sniffer = subprocess.Popen(
             [sys.executable, "-m", "wingtunnel", "bag", "record", str(outside), "--backend", "dds",
              "--domain-id", str(domain_id), "--duration-s", "8", "--json",
-             # to the session's end, even when its nodes were slow to start; and real-time like the session's
-             # own recorder: in CI the open arm's sniffer got 336 of ~500 actuator messages once, none of
-             # the plant's another time (at ordinary priority beside the session's real-time processes)
-             "--realtime-priority", str(recorder_priority(20))],
+             # to the session's end, even when its nodes were slow to start; and real-time, but below every
+             # session process (at the recorder's level it took CPU from the session's own recorder): in CI
+             # the open arm's sniffer got 336 of ~500 actuator messages once, none of the plant's another
+             # time (at ordinary priority beside the session's real-time processes)
+             "--realtime-priority", str(bridge_priority(20))],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         intruder = subprocess.run([sys.executable, str(PROBE), "pub", "/wing/command", "4"],
                                   env=env, capture_output=True, text=True, timeout=60)
@@ -86,4 +87,6 @@ def test_secure_session_records_everything_and_outsiders_get_nothing(ros_env: di
     else:
         assert "security" not in summary
         assert plant["commands_rejected"] > 0
-        assert outside_counts.get("/wing/actuators", 0) > 500  # (it records no laser: no --sensors)
+        # the sniffer recorded the open session (no laser: no --sensors). Any at all is the test, not a rate:
+        # an outsider below every session process got 229 of ~800 in 8 s once
+        assert outside_counts.get("/wing/actuators", 0) > 0

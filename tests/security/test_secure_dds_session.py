@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 from bag_counts import bag_counts
 
-from wingtunnel.nodes.realtime import recorder_priority
+from wingtunnel.nodes.realtime import bridge_priority
 from wingtunnel.security.keystore import create_session_keystore, enclave_dir
 from wingtunnel.security.session import secure_binding
 
@@ -50,10 +50,11 @@ def test_secure_dds_session_records_everything_and_outsiders_get_nothing(tmp_pat
         sniffer = subprocess.Popen(
             [sys.executable, "-m", "wingtunnel", "bag", "record", str(outside), "--backend", "dds",
              "--domain-id", str(domain_id), "--duration-s", "8", "--json",
-             # to the session's end, even when its nodes were slow to start; and real-time like the session's
-             # own recorder: in CI the open arm's sniffer got 336 of ~500 actuator messages once, none of
-             # the plant's another time (at ordinary priority beside the session's real-time processes)
-             "--realtime-priority", str(recorder_priority(20))],
+             # to the session's end, even when its nodes were slow to start; and real-time, but below every
+             # session process (at the recorder's level it took CPU from the session's own recorder): in CI
+             # the open arm's sniffer got 336 of ~500 actuator messages once, none of the plant's another
+             # time (at ordinary priority beside the session's real-time processes)
+             "--realtime-priority", str(bridge_priority(20))],
             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         intruder = subprocess.run([sys.executable, str(INTRUDER), str(domain_id), "4"],
                                   env=env, capture_output=True, text=True, timeout=60)
