@@ -24,7 +24,7 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.security import pki
 from wingtunnel.security.keystore import enclave_dir
 
-__all__ = ["DOMAIN_IDS", "check_enclave", "granted_domains"]
+__all__ = ["DOMAIN_IDS", "check_enclave", "granted_domains", "verify_enclave"]
 
 _FILES = ("identity_ca.cert.pem", "permissions_ca.cert.pem", "governance.p7s", "cert.pem", "key.pem",
           "permissions.p7s")
