@@ -79,6 +79,9 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
     # and the recorder, set by itself before its threads start (not from outside after its start)
     assert summary["recorder"]["realtime"] == (
         "none" if node_rt == "none" else f"fifo:{recorder_priority(int(node_rt.split(':')[1]))}")
+    # both report what the kernel dropped on their sockets (read from /proc: an int on Linux)
+    assert isinstance(summary["foxglove"]["socket_drops"], int)
+    assert isinstance(summary["recorder"]["socket_drops"], int)
     assert not summary["stopper_deployed"], (summary["stopper_cause"], summary["stopper_deployed_at_s"],
                                              summary["controller"], summary["plant"])
 
@@ -101,7 +104,10 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
         assert not missing, (f"{topic}: {len(missing)} of {len(window)} not received, first {missing[:5]}, "
                              f"at {span} of the window; "
                              f"the bridge sent {summary['foxglove'].get('sent', {}).get(topic)} "
-                             f"of the bag's {len(recorded[topic])}; client status {c_status}")
+                             f"of the bag's {len(recorded[topic])}, with "
+                             f"{summary['foxglove'].get('socket_drops')} datagrams dropped on its sockets "
+                             f"(recorder: "
+                             f"{summary['recorder'].get('socket_drops')}); client status {c_status}")
         assert all(live[s] == raw for s, raw in window.items())  # the bag's CDR bytes, unchanged
         # the client was subscribed for the run: its window ends with the bag's last sample of the topic
         assert hi == max(recorded[topic])

@@ -97,7 +97,7 @@ def test_sigterm_and_sighup_stop_every_node_close_the_bag_and_print_the_summary(
     assert lasers and all(r["recorded"] > 500 for r in lasers)  # the loop ran for seconds
     for topic, r in rows.items():  # nothing lost on the way out: every message published is in the bag
         if r["published"] is not None:
-            assert r["recorded"] == r["published"], topic
+            assert r["recorded"] == r["published"], (topic, r, summary.get("recorder"))  # socket_drops
     # and an independent reader (rosbags) reads the closed bag with the same counts
     with Reader(bag) as reader:
         counted: dict[str, int] = {}

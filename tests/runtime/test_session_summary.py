@@ -42,3 +42,19 @@ def test_no_deploy_gives_nulls() -> None:
     s = run_session(toy_session(V_FLUTTER - 5.0, controller=False, duration_s=1.0), "inproc")
     assert not s["stopper_deployed"]
     assert s["stopper_cause"] is None and s["detection_latency_s"] is None
+
+
+def test_the_printed_summary_names_a_recorder_socket_overflow_only_when_there_was_one() -> None:
+    from wingtunnel.cli.session import format_summary
+
+    s = {"backend": "dds", "model": "wing-baseline", "duration_s": 1.0, "max_tip_displacement_m": 1e-3,
+         "rms_tip_displacement_m": 5e-4, "stopper_deployed": False, "bag": "bags/x",
+         "controller": {"mode": "flutter", "rate_hz": 500.0, "deadline_misses": 0, "jitter_p99_us": 10.0,
+                        "latency_p99_us": 900.0, "rejects": 0},
+         "topics": [{"topic": "/wing/laser/tip_le", "published": 1000, "recorded": 990, "dropped": 10}],
+         "recorder": {"socket_drops": 0}}
+    assert "overflowed" not in format_summary(s)
+    s["recorder"]["socket_drops"] = 37
+    text = format_summary(s)
+    assert "recorded 990 messages of 1000 published (10 dropped)" in text
+    assert "the kernel dropped 37 datagrams" in text

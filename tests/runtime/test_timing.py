@@ -31,3 +31,39 @@ def test_late_wakeups_skipped_periods_and_overruns() -> None:
     assert s["deadline_misses"] == 3
     assert s["lateness_p99_us"] == pytest.approx(200.0, rel=0.05)  # lateness of the late wake-up
     assert s["jitter_max_us"] == pytest.approx(2100.0)  # 3.1 ms period instead of 1 ms
+
+
+def test_udp_drops_counts_what_the_kernel_dropped_on_this_processs_full_socket() -> None:
+    """:func:`udp_drops` (read from ``/proc``) against the count it must equal: datagrams sent on loopback
+    to a socket with a small receive buffer that is not read meanwhile, minus those it then reads, are the
+    ones the kernel dropped. The meter starts at 0 and counts exactly those."""
+    import socket
+
+    from wingtunnel.nodes.timing import CpuMeter, udp_drops
+
+    meter = CpuMeter()
+    assert meter.figures()["socket_drops"] == 0
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        rx.bind(("127.0.0.1", 0))
+        before = udp_drops()
+        assert before is not None
+        sent = 500
+        for _ in range(sent):
+            tx.sendto(b"x" * 200, rx.getsockname())
+        rx.setblocking(False)
+        received = 0
+        while True:
+            try:
+                rx.recv(512)
+            except BlockingIOError:
+                break
+            received += 1
+        assert 0 < received < sent  # the buffer held some and overflowed
+        assert udp_drops() - before == sent - received
+        assert meter.figures()["socket_drops"] == sent - received
+    finally:
+        rx.close()
+        tx.close()

@@ -194,7 +194,8 @@ def test_a_secure_session_is_checked_before_anything_starts(keystore: Path, tmp_
     from wingtunnel.security.session import ENCLAVE_OF, SECURE_SITE_ENV, enclave_env, preflight
 
     procs = list(ENCLAVE_OF)
-    assert preflight(str(keystore), {"backend": "rclpy"}, procs) == keystore.resolve()
+    assert preflight(str(keystore), {"backend": "rclpy"}, procs, None, 117) == (keystore.resolve(), 117)
+    assert preflight(str(keystore), {"backend": "rclpy"}, procs, 5, 117) == (keystore.resolve(), 5)
     monkeypatch.setenv(SECURE_SITE_ENV, str(tmp_path / "no-secure-site"))  # dds without its secure binding
     with pytest.raises(ConfigError, match=r"session\.backend: dds cannot run a secure session .* "
                                           r"\./dev\.sh setup --secure"):
@@ -286,6 +287,21 @@ def test_a_keystore_for_one_domain_fixes_the_sessions_domain(keystore: Path, tmp
         check_enclave(bad, "/wingtunnel/plant_sim", domain_id=42)
     with pytest.raises(ConfigError, match=r"grant no domain id in common"):
         session_domain(bad, procs, None, 117)
+
+
+def test_an_operator_call_in_a_domain_its_enclave_does_not_grant_names_the_option_to_change(
+        keystore: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``stopper deploy --secure KS --domain-id N``: one line naming the operator's document and
+    ``--domain-id`` (the option of that command), not the session file's ``dds.domain_id``."""
+    from wingtunnel.cli.main import main
+
+    bad = tmp_path / "ks"
+    shutil.copytree(keystore, bad, symlinks=True)
+    _resign(bad, enclave_dir(bad, "/wingtunnel/operator") / "permissions.xml", b"<id>42</id>")
+    assert main(["stopper", "deploy", "--secure", str(bad), "--domain-id", "5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "operator/permissions.p7s: grants domain ids 42, not the session's 5 (set --domain-id" in err
 
 
 def test_policy_file_says_every_grant_in_sros2s_policy_format(tmp_path: Path) -> None:

@@ -318,12 +318,13 @@ def record_main(args: Any) -> int:
         if callable(drain):  # what the readers still hold goes into the bag before it is closed
             drain()
         rows = recorder.close()
+        figures = cpu.figures()  # before the shutdown closes the sockets whose drops it counts
         try:
             backend.shutdown()
         except Exception:  # pragma: no cover - best effort
             pass
     result = {"bag": str(recorder.bag_dir), "topics": {r.topic: r.recorded for r in rows},
-              "rows": [r.as_dict() for r in rows], "errors": recorder.errors, **cpu.figures(),
+              "rows": [r.as_dict() for r in rows], "errors": recorder.errors, **figures,
               "realtime": realtime}
     if args.json:
         print(json.dumps(result))

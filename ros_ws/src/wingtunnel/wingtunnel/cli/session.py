@@ -192,6 +192,10 @@ def format_summary(s: dict[str, Any]) -> str:
     drop = sum(r["dropped"] or 0 for r in rows if r.get("dropped") is not None)
     if rows:
         lines.append(f"  recorded {rec} messages of {pub} published ({drop} dropped)")
+    sock = (s.get("recorder") or {}).get("socket_drops")
+    if sock:  # the likeliest cause of a loss: the recorder did not get a core before its socket filled
+        lines.append(f"  the recorder's sockets overflowed: the kernel dropped {sock} datagrams (a loaded "
+                     "machine; DDS repairs only what the writers' history still holds)")
     return "\n".join(lines)
 
 

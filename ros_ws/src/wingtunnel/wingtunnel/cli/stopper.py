@@ -49,7 +49,7 @@ def _run_in_operator_enclave(args: argparse.Namespace) -> int:
     ks = Path(args.secure).expanduser().resolve()
     if not ks.is_dir():
         raise ConfigError(f"--secure: {ks} is not a directory (the session's keystore)")
-    check_enclave(ks, "/wingtunnel/operator", domain_id=args.domain_id)
+    check_enclave(ks, "/wingtunnel/operator", domain_id=args.domain_id, domain_option="--domain-id")
     with tempfile.TemporaryDirectory(prefix="wingtunnel-operator-") as tmp:
         path = os.environ.get("PYTHONPATH", "")
         env = {**os.environ, **enclave_env(ks, "operator", "dds", Path(tmp), path)}

@@ -95,12 +95,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             _spin(backend, 0.1)
     finally:
         result = tap.close()
+        result.update(cpu.figures())  # before the shutdown closes the sockets whose drops it counts
         server.close()
         try:
             backend.shutdown()
         except Exception:  # pragma: no cover - best effort
             pass
-    result.update(cpu.figures())
     result["realtime"] = realtime
     print(json.dumps(result), flush=True)
     return 0

@@ -241,12 +241,12 @@ def run_session(
     keystore: Path | None = None
     domain: int | None = cfg["dds"]["domain_id"]
     if cfg["security"]["keystore"]:
-        from wingtunnel.security.session import preflight, session_domain
+        from wingtunnel.security.session import preflight
 
         processes = (["plant_sim", "controller"] + (["stopper"] if cfg["stopper"]["enabled"] else [])
                      + (["recorder"] if bag is not None else []) + (["live"] if live else []))
-        keystore = preflight(cfg["security"]["keystore"], {"backend": backend, **mixed}, processes)
-        domain = session_domain(keystore, processes, cfg["dds"]["domain_id"], free_domain_id())
+        keystore, domain = preflight(cfg["security"]["keystore"], {"backend": backend, **mixed}, processes,
+                                     cfg["dds"]["domain_id"], free_domain_id())
     with tempfile.TemporaryDirectory(prefix="wingtunnel-schedule-") as work:
         schedule = Path(work) / "controller.schedule.npz"
         if params["controller"]["compensator"] == "lqg" and params["controller"]["mode"] != "off":
@@ -569,7 +569,7 @@ def _run_processes(
             except (ValueError, IndexError):
                 bag_info = {"bag": str(bag), "rows": None}
             recorder_figures = {k: bag_info.get(k)
-                                for k in ("cpu_s", "run_wall_s", "cpu_fraction", "realtime")}
+                                for k in ("cpu_s", "run_wall_s", "cpu_fraction", "socket_drops", "realtime")}
             if bag_info.get("rows"):
                 from wingtunnel.bags.recorder import reconcile
 

@@ -14,23 +14,59 @@ import time
 
 import numpy as np
 
-__all__ = ["CpuMeter", "LoopTimer", "Ring"]
+__all__ = ["CpuMeter", "LoopTimer", "Ring", "udp_drops"]
+
+
+def udp_drops(pid: int | str = "self") -> int | None:
+    """UDP datagrams the kernel has dropped on the sockets process ``pid`` holds (a full receive buffer:
+    the process did not read in time), from ``/proc/<pid>/net/udp{,6}``; ``None`` where that cannot be read
+    (not Linux). DDS repairs a dropped sample only while the writer's history still holds it, so a
+    keep-all reader that shows drops here may have lost samples."""
+    try:
+        inodes = set()
+        fd_dir = f"/proc/{pid}/fd"
+        for fd in os.listdir(fd_dir):
+            try:
+                target = os.readlink(f"{fd_dir}/{fd}")
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+        drops = 0
+        for table in ("udp", "udp6"):
+            try:
+                with open(f"/proc/{pid}/net/{table}", encoding="ascii") as f:
+                    next(f)
+                    for line in f:
+                        cols = line.split()
+                        if len(cols) >= 13 and cols[9] in inodes:
+                            drops += int(cols[-1])
+            except FileNotFoundError:
+                continue
+        return drops
+    except (OSError, ValueError, StopIteration):
+        return None
 
 
 class CpuMeter:
-    """This process's CPU (user + system) and wall time from the meter's creation: what a process that runs
-    beside the nodes (the bag recorder, the live bridge) reports of itself at its end."""
+    """This process's CPU (user + system) and wall time from the meter's creation, and the UDP datagrams
+    dropped on its sockets: what a process that runs beside the nodes (the bag recorder, the live bridge)
+    reports of itself at its end."""
 
-    __slots__ = ("_cpu0", "_wall0")
+    __slots__ = ("_cpu0", "_drops0", "_wall0")
 
     def __init__(self) -> None:
         self._cpu0, self._wall0 = os.times(), time.monotonic()
+        self._drops0 = udp_drops()
 
-    def figures(self) -> dict[str, float]:
-        """``cpu_s``, ``run_wall_s`` and ``cpu_fraction`` (cores) so far."""
+    def figures(self) -> dict[str, float | int | None]:
+        """``cpu_s``, ``run_wall_s``, ``cpu_fraction`` (cores) and ``socket_drops`` (UDP datagrams the
+        kernel dropped on the process's sockets; ``None`` where unknown) so far."""
         cpu1, wall = os.times(), time.monotonic() - self._wall0
         cpu_s = (cpu1.user - self._cpu0.user) + (cpu1.system - self._cpu0.system)
-        return {"cpu_s": cpu_s, "run_wall_s": wall, "cpu_fraction": cpu_s / wall if wall > 0 else 0.0}
+        drops = udp_drops()
+        return {"cpu_s": cpu_s, "run_wall_s": wall, "cpu_fraction": cpu_s / wall if wall > 0 else 0.0,
+                "socket_drops": None if drops is None or self._drops0 is None else drops - self._drops0}
 
 
 class Ring:

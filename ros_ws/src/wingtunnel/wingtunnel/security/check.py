@@ -92,15 +92,16 @@ def _ids(ids: set[int]) -> str:
 
 
 def check_enclave(keystore: Path | str, enclave: str, now: datetime.datetime | None = None,
-                  domain_id: int | None = None) -> Path:
+                  domain_id: int | None = None, domain_option: str = "dds.domain_id") -> Path:
     """Raise a one-line :class:`~wingtunnel.errors.ConfigError` naming the first file that would make a
-    secure participant of ``enclave`` fail to start (in ``domain_id``, when given); return the enclave
-    directory when all is well."""
-    return verify_enclave(keystore, enclave, now, domain_id)[0]
+    secure participant of ``enclave`` fail to start (in ``domain_id``, when given; ``domain_option`` is what
+    the error tells the user to set instead); return the enclave directory when all is well."""
+    return verify_enclave(keystore, enclave, now, domain_id, domain_option)[0]
 
 
 def verify_enclave(keystore: Path | str, enclave: str, now: datetime.datetime | None = None,
-                   domain_id: int | None = None) -> tuple[Path, set[int]]:
+                   domain_id: int | None = None, domain_option: str = "dds.domain_id"
+                   ) -> tuple[Path, set[int]]:
     """:func:`check_enclave`, and the domain ids both of the enclave's documents grant it."""
     d = enclave_dir(keystore, enclave)
     now = now or datetime.datetime.now(datetime.UTC)
@@ -136,7 +137,7 @@ def verify_enclave(keystore: Path | str, enclave: str, now: datetime.datetime | 
         if domain_id is not None and domain_id not in ids:
             raise ConfigError(
                 f"{d / name}: grants domain ids {_ids(ids)}, not the session's {domain_id} (set "
-                f"dds.domain_id to one it grants, or make the keystore for it: ROS_DOMAIN_ID={domain_id} "
+                f"{domain_option} to one it grants, or make the keystore for it: ROS_DOMAIN_ID={domain_id} "
                 "ros2 security ...)")
     return d, gov_ids & perm_ids
 

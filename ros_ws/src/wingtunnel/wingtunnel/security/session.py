@@ -78,13 +78,14 @@ def enclave_env(keystore: Path, process: str, backend: str = "rclpy", workdir: P
     return env
 
 
-def preflight(keystore: str, backends: dict[str, str], processes: list[str]) -> Path:
-    """Check a secure session before it starts; returns the keystore's absolute path.
+def preflight(keystore: str, backends: dict[str, str], processes: list[str], configured: int | None = None,
+              default: int = 0) -> tuple[Path, int]:
+    """Check a secure session before it starts; returns the keystore's absolute path and the session's
+    domain (:func:`session_domain` of ``configured`` and ``default``).
 
-    ``backends``: ``{config key: backend}`` of the session and of its nodes; each must be rclpy.
-    ``processes``: the session's processes (keys of :data:`ENCLAVE_OF`)."""
-    from wingtunnel.security.check import check_enclave
-
+    ``backends``: ``{config key: backend}`` of the session and of its nodes; each must be rclpy, or dds with
+    its secure binding. ``processes``: the session's processes (keys of :data:`ENCLAVE_OF`); each enclave is
+    verified once."""
     for key, backend in backends.items():
         if backend == "dds" and secure_binding() is None:
             raise ConfigError(
@@ -97,9 +98,7 @@ def preflight(keystore: str, backends: dict[str, str], processes: list[str]) -> 
     if not ks.is_dir():
         raise ConfigError(f"session.security.keystore: {ks} is not a directory (make one: wingtunnel "
                           "security create-keystore)")
-    for p in processes:
-        check_enclave(ks, ENCLAVE_OF[p])
-    return ks
+    return ks, session_domain(ks, processes, configured, default)
 
 
 def session_domain(keystore: Path, processes: list[str], configured: int | None, default: int) -> int:
@@ -109,6 +108,7 @@ def session_domain(keystore: Path, processes: list[str], configured: int | None,
     ``ros2 security`` grants only the ``ROS_DOMAIN_ID`` it was made with (0 unless set)."""
     from wingtunnel.security.check import verify_enclave
 
+    # verify_enclave is check_enclave's whole check (files, dates, signatures, key, documents), once each
     if configured is not None:
         for p in processes:
             verify_enclave(keystore, ENCLAVE_OF[p], domain_id=configured)
