@@ -352,3 +352,53 @@ def test_bridge_process_on_dds_forwards_published_lasers():
     assert ks == sorted(ks) and len(set(ks)) == len(ks)
     assert [d.range for d in decoded] == [sent[k] for k in ks]
     assert p.returncode == 0
+
+
+def test_a_lazy_tap_reads_a_fast_topic_only_once_a_client_subscribes_to_it():
+    """``attach(..., lazy_above_hz=100)`` (the bridge process): the lasers (1 kHz) have no reader until a
+    client subscribes to one; the airspeed (100 Hz, the server's time source) and the events are read from
+    the start. After the client's subscribe, :meth:`LiveTap.poll` creates that laser's reader only, and
+    its messages reach the client."""
+    from wingtunnel.msgs.typestore import msg_class
+    from wingtunnel.transport import create_backend
+
+    Range, Header = msg_class(RANGE), msg_class("std_msgs/msg/Header")
+    Time = msg_class("builtin_interfaces/msg/Time")
+    be = create_backend("inproc")
+    with LiveServer(port=0) as server:
+        tap = attach(be, server, sensors=["tip_le", "tip_te"], lazy_above_hz=100.0)
+        lasers = {"/wing/laser/tip_le", "/wing/laser/tip_te"}
+        assert "/tunnel/airspeed" in tap.subscribed and "/stopper/command" in tap.subscribed
+        assert not lasers & set(tap.subscribed) and "/wing/command" not in tap.subscribed
+        assert lasers <= set(server.topics())  # advertised all the same: a client can pick them
+        assert tap.poll() == []
+        node = be.create_node("fake_plant")
+        pub = node.create_publisher(RANGE, LASER)
+
+        def tick() -> None:
+            t = node.now_ns()
+            pub.publish(Range(Header(Time(t // 10**9, t % 10**9), "laser_tip_le"), 1, 0.001, 0.05, 0.15,
+                              0.1, 0.0))
+
+        node.create_timer(0.001, tick)
+
+        async def run() -> list[tuple[int, int, bytes]]:
+            async with websockets.connect(server.url, subprotocols=SUBPROTOCOLS) as ws:
+                c = Client(ws)
+                await c.handshake(set(server.topics()))
+                await c.subscribe(LASER, 5)
+                deadline = time.monotonic() + 10
+                while LASER not in server.requested() and time.monotonic() < deadline:
+                    await asyncio.sleep(0.01)
+                assert tap.poll() == [LASER]
+                assert tap.poll() == []  # once
+                spinner = threading.Thread(target=be.spin, args=(300_000_000,))
+                spinner.start()
+                got = await c.messages(100)
+                await asyncio.to_thread(spinner.join, 30)
+                return got
+
+        got = asyncio.run(run())
+        summary = tap.close()
+    assert LASER in summary["read"] and "/wing/laser/tip_te" not in summary["read"]
+    assert len(got) == 100 and all(g[0] == 5 for g in got)

@@ -79,6 +79,11 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
     # and the recorder, set by itself before its threads start (not from outside after its start)
     assert summary["recorder"]["realtime"] == (
         "none" if node_rt == "none" else f"fifo:{recorder_priority(int(node_rt.split(':')[1]))}")
+    # the bridge read the lasers the client wanted and not the others (a high-rate topic is read only
+    # once a client subscribes to it), and the airspeed (its time source) all along
+    read = set(summary["foxglove"]["read"])
+    assert set(TIPS) <= read and "/tunnel/airspeed" in read, read
+    assert not {"/wing/laser/mid_le", "/wing/laser/mid_te", "/wing/command"} & read, read
     # both report what the kernel dropped on their sockets (read from /proc: an int on Linux)
     assert isinstance(summary["foxglove"]["socket_drops"], int)
     assert isinstance(summary["recorder"]["socket_drops"], int)

@@ -1,10 +1,12 @@
 """``python -m wingtunnel.live``: a Foxglove bridge process for a session on dds / rclpy (tests: inproc).
 
-Subscribes every session topic on the backend (like ``wingtunnel bag record``) and serves it with
-:class:`~wingtunnel.live.server.LiveServer`. Prints one JSON line ``{"url": ...}`` on stdout once listening,
-runs until SIGINT/SIGTERM (or ``--duration-s`` wall seconds), then prints
-``{"sent": {...}, "errors": {...}, "cpu_fraction": ..., "realtime": "fifo:<prio>"|"none"}`` (its own CPU
-from the end of its set-up, as the recorder reports it).
+Subscribes the session topics on the backend (like ``wingtunnel bag record``: keep-all readers) and serves
+them with :class:`~wingtunnel.live.server.LiveServer`; a high-rate topic is read only once a client
+subscribes to it (:data:`~wingtunnel.live.tap.BRIDGE_LAZY_ABOVE_HZ`). Prints one JSON line
+``{"url": ...}`` on stdout once listening, runs until SIGINT/SIGTERM (or ``--duration-s`` wall seconds),
+then prints ``{"sent": {...}, "errors": {...}, "read": [...], "cpu_fraction": ..., "socket_drops": ...,
+"realtime": "fifo:<prio>"|"none"}`` (its own CPU and its sockets' drops from the end of its set-up, as the
+recorder reports them).
 """
 
 from __future__ import annotations
@@ -19,10 +21,13 @@ from typing import Any
 
 from wingtunnel.errors import WingtunnelError
 from wingtunnel.live.server import DEFAULT_HOST, DEFAULT_PORT, LiveServer
-from wingtunnel.live.tap import attach
+from wingtunnel.live.tap import BRIDGE_LAZY_ABOVE_HZ, attach
 from wingtunnel.nodes.timing import CpuMeter
 
-__all__ = ["build_parser", "main"]
+__all__ = ["SPIN_SLICE_S", "build_parser", "main"]
+
+SPIN_SLICE_S = 0.05
+"""The bridge spins the backend in slices of this length and creates newly wanted readers between them."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -76,7 +81,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"wingtunnel.live: error: {exc}", file=sys.stderr)
         return 2
     backend = create_backend(args.backend, **options)
-    tap = attach(backend, server, sensors=args.sensors)
+    # the high-rate topics only once a client subscribes (as Foxglove's ROS bridge): a bridge nobody
+    # watches reads ~0.2k messages a second instead of ~5k, and one watching two lasers ~2k
+    tap = attach(backend, server, sensors=args.sensors, lazy_above_hz=BRIDGE_LAZY_ABOVE_HZ)
     stop = {"flag": False}
 
     def on_signal(signum: int, frame: Any) -> None:
@@ -92,7 +99,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     cpu = CpuMeter()
     try:
         while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
-            _spin(backend, 0.1)
+            tap.poll()  # readers for what clients subscribed meanwhile (at most one slice late)
+            _spin(backend, SPIN_SLICE_S)
     finally:
         result = tap.close()
         result.update(cpu.figures())  # before the shutdown closes the sockets whose drops it counts

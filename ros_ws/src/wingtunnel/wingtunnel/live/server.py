@@ -77,7 +77,13 @@ class LiveServer:
                  topics: Iterable[tuple[str, str]] = (), sim_time: bool = True,
                  allow_remote: bool = False, backlog_messages: int = BACKLOG_MESSAGES) -> None:
         import foxglove
-        from foxglove.websocket import Capability
+        from foxglove.websocket import Capability, ServerListener
+
+        owner = self
+
+        class _Listener(ServerListener):  # the SDK's callbacks (its thread): note each subscribed topic
+            def on_subscribe(self, client: Any, channel: Any) -> None:
+                owner._on_subscribe(str(channel.topic))
 
         if not 0 <= int(port) <= 65535:
             raise ConfigError(f"foxglove port {port}: expected 0..65535")
@@ -91,10 +97,11 @@ class LiveServer:
         self._last_time_ns: int | None = None
         self.counts: dict[str, int] = {}
         self.dropped_unsubscribed = 0
+        self._requested: set[str] = set()  # topics some client has subscribed to (the SDK's thread adds)
         caps = [Capability.Time] if sim_time else []
         try:
             self.server = foxglove.start_server(name=name, host=host, port=int(port), capabilities=caps,
-                                                context=self.context,
+                                                context=self.context, server_listener=_Listener(),
                                                 message_backlog_size=int(backlog_messages))
         except Exception as exc:  # bind failure: port in use, bad address
             raise ConfigError(f"foxglove server {host}:{port}: cannot listen ({exc})") from None
@@ -130,6 +137,16 @@ class LiveServer:
             self._types[topic] = typename
             self.counts[topic] = 0
             return ch
+
+    def requested(self) -> set[str]:
+        """The topics any client has subscribed to since the start (a copy; thread-safe): what a bridge
+        that reads a topic only once it is wanted (:class:`~wingtunnel.live.tap.LiveTap`) reads."""
+        with self._lock:
+            return set(self._requested)
+
+    def _on_subscribe(self, topic: str) -> None:
+        with self._lock:
+            self._requested.add(topic)
 
     def wants(self, topic: str) -> bool:
         """True when some client is subscribed to ``topic`` (so a caller may skip serializing)."""

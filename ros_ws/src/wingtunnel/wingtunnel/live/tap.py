@@ -5,7 +5,8 @@ to every session topic like the bag recorder, with keep-all readers
 (:func:`~wingtunnel.msgs.topics.lossless_qos`), and forwards each message to the server with the node's
 clock as log time (simulated time on inproc). On dds the subscriptions are raw, so the CDR bytes go to the
 client as they arrived (no decode, no encode); on the other backends a message is serialized only while a
-Foxglove client is subscribed to its topic.
+Foxglove client is subscribed to its topic. The bridge process reads the high-rate topics only once a
+client has subscribed to them (``lazy_above_hz``): with no client it reads ~0.2k messages a second, not ~5k.
 """
 
 from __future__ import annotations
@@ -16,29 +17,66 @@ from typing import Any
 from wingtunnel.live.server import LiveServer
 from wingtunnel.msgs.topics import TopicSpec, all_topics, lossless_qos
 
-__all__ = ["LiveTap", "attach"]
+__all__ = ["BRIDGE_LAZY_ABOVE_HZ", "LiveTap", "attach", "read_from_start"]
+
+BRIDGE_LAZY_ABOVE_HZ = 100.0
+"""The bridge process reads a topic with a nominal rate above this only once a client subscribes to it (the
+lasers, the command, actuators, true state, gust, clock); the rest (airspeed, stopper and safety events)
+from the start. Only those gate a session's start (``nodes.session_run.expected_subscribers``)."""
+
+
+def read_from_start(spec: TopicSpec, lazy_above_hz: float | None) -> bool:
+    """Whether a tap with ``lazy_above_hz`` reads ``spec`` from its start (else once a client wants it)."""
+    return lazy_above_hz is None or spec.rate_hz <= lazy_above_hz
 
 
 class LiveTap:
-    """The subscribing node; :meth:`close` stops forwarding (the node itself ends with the backend)."""
+    """The subscribing node; :meth:`close` stops forwarding (the node itself ends with the backend).
+
+    With ``lazy_above_hz``, a topic whose nominal rate is above it is read only once a client has
+    subscribed to it (what Foxglove's own ROS bridge does): :meth:`poll`, called from the thread that spins
+    the backend, creates its reader. The slower topics (the airspeed whose stamps drive the server's time,
+    stopper and safety events, latched state) are read from the start."""
 
     def __init__(self, backend: Any, server: LiveServer, specs: Sequence[TopicSpec],
-                 node_name: str = "foxglove_bridge") -> None:
+                 node_name: str = "foxglove_bridge", lazy_above_hz: float | None = None) -> None:
         self.server = server
         self.node = backend.create_node(node_name)
         self.specs = list(specs)
         self.errors: dict[str, str] = {}
         self._closed = False
-        self._subs = []
-        raw = getattr(self.node, "create_raw_subscription", None)
+        self._subs: dict[str, Any] = {}
+        self._raw = getattr(self.node, "create_raw_subscription", None)
+        self._lazy: dict[str, TopicSpec] = {}
         for spec in self.specs:
             server.advertise(spec.name, spec.typename)
-            qos = lossless_qos(spec)
-            if callable(raw):
-                self._subs.append(raw(spec.typename, spec.name, self._callback(spec, raw=True), qos))
+            if read_from_start(spec, lazy_above_hz):
+                self._subscribe(spec)
             else:
-                self._subs.append(self.node.create_subscription(spec.typename, spec.name,
-                                                                self._callback(spec), qos))
+                self._lazy[spec.name] = spec
+
+    def _subscribe(self, spec: TopicSpec) -> None:
+        qos = lossless_qos(spec)
+        if callable(self._raw):
+            self._subs[spec.name] = self._raw(spec.typename, spec.name, self._callback(spec, raw=True), qos)
+        else:
+            self._subs[spec.name] = self.node.create_subscription(spec.typename, spec.name,
+                                                                  self._callback(spec), qos)
+
+    def poll(self) -> list[str]:
+        """Create the readers of the lazy topics a client has subscribed to since the last call; returns
+        their names. Call it from the thread that spins the backend."""
+        if not self._lazy or self._closed:
+            return []
+        new = [t for t in self.server.requested() if t in self._lazy]
+        for topic in new:
+            self._subscribe(self._lazy.pop(topic))
+        return new
+
+    @property
+    def subscribed(self) -> list[str]:
+        """The topics read now."""
+        return list(self._subs)
 
     def _callback(self, spec: TopicSpec, raw: bool = False) -> Any:
         """The subscription callback of ``spec``: a decoded message (``raw=False``, serialized by the server
@@ -57,13 +95,16 @@ class LiveTap:
         return cb
 
     def close(self) -> dict[str, Any]:
-        """Stop forwarding; returns ``{"sent": {topic: n}, "errors": {...}}``."""
+        """Stop forwarding; returns ``{"sent": {topic: n}, "errors": {...}, "read": [topics]}``."""
         self._closed = True
-        return {"sent": {t: n for t, n in self.server.counts.items() if n}, "errors": dict(self.errors)}
+        return {"sent": {t: n for t, n in self.server.counts.items() if n}, "errors": dict(self.errors),
+                "read": sorted(self._subs)}
 
 
 def attach(backend: Any, server: LiveServer, *, sensors: Iterable[str] = (),
-           topics: Sequence[TopicSpec] | None = None, node_name: str = "foxglove_bridge") -> LiveTap:
-    """Subscribe ``topics`` (default: every session topic with laser ``sensors``) and feed ``server``."""
+           topics: Sequence[TopicSpec] | None = None, node_name: str = "foxglove_bridge",
+           lazy_above_hz: float | None = None) -> LiveTap:
+    """Subscribe ``topics`` (default: every session topic with laser ``sensors``) and feed ``server``;
+    topics faster than ``lazy_above_hz`` only once a client wants them (:class:`LiveTap`)."""
     specs = list(topics) if topics is not None else all_topics(tuple(sensors))
-    return LiveTap(backend, server, specs, node_name)
+    return LiveTap(backend, server, specs, node_name, lazy_above_hz)

@@ -363,7 +363,12 @@ def expected_subscribers(params: dict[str, dict[str, Any]], sensors: list[str], 
              tp.subscribed_topics("controller", sensors, monitored)]
     if stopper:
         lists.append(tp.subscribed_topics("stopper", sensors, monitored))
-    lists += [tp.subscribed_topics("recorder", sensors, monitored)] * (int(recorder) + int(bridge))
+    recorded = tp.subscribed_topics("recorder", sensors, monitored)
+    lists += [recorded] * int(recorder)
+    if bridge:  # the live bridge reads the fast topics only once a client wants them: those do not gate
+        from wingtunnel.live.tap import BRIDGE_LAZY_ABOVE_HZ, read_from_start
+
+        lists.append([t for t in recorded if read_from_start(tp.topic_spec(t), BRIDGE_LAZY_ABOVE_HZ)])
     counts: dict[str, int] = {}
     for topics in lists:
         for t in topics:
