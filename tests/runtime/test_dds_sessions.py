@@ -173,3 +173,34 @@ def test_stopper_cli_deploys_and_resets_a_running_session(domain_id: int, tmp_pa
     events = [(e["kind"], e["cause"]) for e in out["nodes"]["stopper"]["events"]]
     assert events.index(("deploy", "manual")) < events.index(("reset", None))
     assert out["stopper_cause"] == "manual"  # the first deploy's (re-armed, the stopper may deploy again)
+
+
+def test_a_subscriber_that_never_matches_delays_the_start_but_the_loop_starts_closed(
+        domain_id: int, wall_backend: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The start gates wait for one more subscriber of a laser (the plant's gate) and of the command (the
+    controller's) than will ever come, as when the bridge still counted for topics it reads only later. Both
+    gates open at their timeout, each from its own node's start. The plant then waits for the first command
+    from its gate's opening: the simulation starts with the controller commanding. Before, it started at
+    once, open-loop above flutter, until the controller's gate opened (the displacement limit deployed
+    0.719 s in, 4 of 4 runs of the live test)."""
+    from wingtunnel.nodes import session_run
+
+    original = session_run.expected_subscribers
+
+    def one_too_many(*args: object, **kw: object) -> dict[str, int]:
+        counts = original(*args, **kw)  # type: ignore[arg-type]
+        if kw.get("publisher", "plant_sim") == "plant_sim":
+            laser = sorted(t for t in counts if t.startswith("/wing/laser/"))[0]
+            counts[laser] += 1
+        elif kw.get("publisher") == "controller":
+            counts["/wing/command"] = counts.get("/wing/command", 0) + 1
+        return counts
+
+    monkeypatch.setattr(session_run, "expected_subscribers", one_too_many)
+    t0 = time.monotonic()
+    s = run_session(toy_session(V_FLUTTER + 1.0, backend=wall_backend, duration_s=3.0,
+                                dds={"domain_id": domain_id, "start_timeout_s": 3.0}), wall_backend)
+    assert time.monotonic() - t0 > 3.0  # the gates did hold to their timeout
+    assert s["nodes"]["plant_sim"]["started_with_command"], s["plant"]
+    assert not s["stopper_deployed"], (s["stopper_cause"], s["stopper_deployed_at_s"])
+    assert s["max_tip_displacement_m"] < 0.01

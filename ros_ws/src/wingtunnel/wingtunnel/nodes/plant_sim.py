@@ -168,8 +168,9 @@ PARAMETERS: tuple[Field, ...] = (
         0.0,
         ge=0,
         le=600,
-        doc="hold the simulation at t=0 until the first /wing/command arrives, at most this long (lasers are "
-        "published while holding, the airspeed only from the start)",
+        doc="hold the simulation at t=0 until the first /wing/command arrives, at most this long from the "
+        "opening of the subscriber gate (lasers are published while holding, the airspeed only from the "
+        "start)",
     ),
     Field("command_timeout_s", float, 0.05, gt=0, le=60, doc="command gap reported as a controller dropout"),
     Field(
@@ -361,6 +362,8 @@ class PlantSimNode:
         }
         self.t_start_ns: int | None = None
         self.t_created_ns = node.now_ns()
+        self._gate_open_ns: int | None = None
+        self.started_with_command = False
         self.finished = False
         self._last_cmd_ns: int | None = None
         self.command_gap_max_ns = 0
@@ -430,8 +433,15 @@ class PlantSimNode:
         s = self.sim
         may_publish = True
         if self.t_start_ns is None:
-            waited = now - self.t_created_ns
             may_publish = self._gate.is_open(now)  # its probe round, or open for good
+            if self._gate.opened and self._gate_open_ns is None:
+                self._gate_open_ns = now
+            # the wait for the first command runs from the gate's opening, not from the node's start: a gate
+            # that opened at its timeout (a subscriber never matched) had held the lasers, so the controller
+            # has sent nothing yet, and its own gate (same timeout, from its own later start) may hold its
+            # first commands a little longer. Started at once, the wing ran open-loop above flutter until
+            # they came (seen: the limit deployed 0.719 s in)
+            waited = 0 if self._gate_open_ns is None else now - self._gate_open_ns
             if self.p["wait_for_command_s"] == 0:
                 self.t_start_ns = self.t_created_ns  # lockstep: simulated time starts with the node
             elif self._gate.opened and (self._last_cmd_ns is not None
@@ -444,6 +454,7 @@ class PlantSimNode:
                 # of its own instant instead of up to a period after it
                 st = self.timer.stats
                 self.t_start_ns = now - max(0, st.last_start_ns - st.last_due_ns)
+                self.started_with_command = self._last_cmd_ns is not None
                 node.log("info", "simulation started" + ("" if self._last_cmd_ns else " (no command yet)"))
         t0 = self.t_start_ns
         n_pub = 0
@@ -557,6 +568,7 @@ class PlantSimNode:
                 "command_gap_max_ms": self._command_gap_max_ns() / 1e6,
                 "command_dropouts": self.command_dropouts,
                 "started": self.t_start_ns is not None,
+                "started_with_command": self.started_with_command,
                 "finished": self.finished,
             }
         )
