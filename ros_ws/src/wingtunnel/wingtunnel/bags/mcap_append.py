@@ -4,8 +4,8 @@
 ``struct``/stream calls per message, ~6 us): most of a bag recorder's own time per message.
 :class:`MessageAppender` does the same bookkeeping - the Statistics record's times and counts, the open
 chunk's time range and message index, the record itself (one ``struct`` call for the record header and fixed
-fields), closing the chunk once it is over the writer's chunk size - on the writer's own state, so the file
-is **byte-identical** to what ``add_message`` writes (``tests/bags/test_mcap_append.py`` compares the two).
+fields), closing the chunk once it is over the writer's chunk size - on the writer's own state, and writes
+the chunk's message indexes in one call each, so the file is **byte-identical** to what ``add_message`` writes (``tests/bags/test_mcap_append.py`` compares the two).
 
 It reads the writer's private state, so it checks that state at construction and falls back to
 ``add_message`` when the installed ``mcap`` keeps it differently (or the writer does not chunk):
@@ -15,6 +15,7 @@ It reads the writer's private state, so it checks that state at construction and
 from __future__ import annotations
 
 import struct
+from itertools import chain
 from typing import Any
 
 from mcap.records import MessageIndex
@@ -27,6 +28,18 @@ _RECORD = struct.Struct("<BQHIQQ")
 """opcode, record length, then the Message record's channel_id (uint16), sequence (uint32), log_time,
 publish_time (uint64); the data follows."""
 _FIXED = 2 + 4 + 8 + 8
+_MESSAGE_INDEX_OPCODE = 0x07
+_INDEX_HEAD = struct.Struct("<BQHI")
+"""opcode, record length, channel_id (uint16), byte length of the (log_time, offset) uint64 pairs."""
+
+
+class _PackedMessageIndex(MessageIndex):
+    """A chunk's MessageIndex record written in two ``struct`` calls instead of two per message."""
+
+    def write(self, stream: Any) -> None:
+        n = len(self.records)
+        stream.write(_INDEX_HEAD.pack(_MESSAGE_INDEX_OPCODE, 2 + 4 + 16 * n, self.channel_id, 16 * n))
+        stream.write(struct.pack(f"<{2 * n}Q", *chain.from_iterable(self.records)))
 
 
 class MessageAppender:
@@ -67,7 +80,8 @@ class MessageAppender:
             chunk.message_end_time = log_time
         index = chunk.message_indices.get(channel_id)
         if not index:
-            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
+            index = _PackedMessageIndex(channel_id=channel_id, records=[])
+            chunk.message_indices[channel_id] = index
         buf = chunk.record_writer._buffer
         index.records.append((log_time, buf.tell()))
         chunk.num_messages += 1
