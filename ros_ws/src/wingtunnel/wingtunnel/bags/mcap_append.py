@@ -5,7 +5,8 @@
 :class:`MessageAppender` does the same bookkeeping - the Statistics record's times and counts, the open
 chunk's time range and message index, the record itself (one ``struct`` call for the record header and fixed
 fields), closing the chunk once it is over the writer's chunk size - on the writer's own state, and writes
-the chunk's message indexes in one call each, so the file is **byte-identical** to what ``add_message`` writes (``tests/bags/test_mcap_append.py`` compares the two).
+the chunk's message indexes in one call each, so the file is **byte-identical** to what ``add_message``
+writes (``tests/bags/test_mcap_append.py`` compares the two).
 
 It reads the writer's private state, so it checks that state at construction and falls back to
 ``add_message`` when the installed ``mcap`` keeps it differently (or the writer does not chunk):
