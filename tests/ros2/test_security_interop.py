@@ -25,6 +25,7 @@ from pathlib import Path
 
 import pytest
 from bag_counts import bag_counts
+from secure_outsiders import operator_calls
 
 from wingtunnel.security.keystore import create_session_keystore, enclave_dir
 from wingtunnel.security.policy import ENCLAVES, enclave_grant
@@ -121,33 +122,11 @@ def test_the_operator_call_on_dds_deploys_a_secure_rclpy_sessions_stopper(tmp_pa
     against the stopper of a secure **rclpy** session (Jazzy's Cyclone): accepted, and the session records
     the manual deploy. Without ``--secure`` the service is not found. The session is long and ended by
     SIGINT after the calls, so they cannot race its end."""
-    import os
-    import signal
-
     ks = create_session_keystore(tmp_path / "keystore")
-    session_file = tmp_path / "session.yaml"
-    session_file.write_text(f"dds:\n  domain_id: {domain_id}\n", encoding="utf-8")
     env = {k: v for k, v in ros_env.items() if not k.startswith("ROS_SECURITY")}
-    sess = subprocess.Popen(
-        [sys.executable, "-m", "wingtunnel", "session", str(session_file), "--backend", "rclpy", "--secure",
-         str(ks), "--duration-s", "600", "--controller", "off", "--airspeed-m-s", "30", "--json"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-
-    def call(*extra: str, timeout_s: float) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, "-m", "wingtunnel", "stopper", "deploy", "--domain-id",
-                               str(domain_id), "--timeout-s", str(timeout_s), "--json", *extra],
-                              env=env, capture_output=True, text=True, timeout=180)
-
-    try:
-        ok = call("--secure", str(ks), timeout_s=60)
-        outsider = call(timeout_s=5)
-        sess.send_signal(signal.SIGINT)
-        out, err = sess.communicate(timeout=120)
-    finally:
-        if sess.poll() is None:
-            os.killpg(sess.pid, signal.SIGKILL)
+    ok, outsider, rc, out, err = operator_calls("rclpy", ks, domain_id, tmp_path, env)
     assert ok.returncode == 0 and json.loads(ok.stdout)["success"], ok.stdout + ok.stderr
     assert outsider.returncode == 2 and "no /stopper/deploy service" in outsider.stderr, outsider.stderr
-    assert sess.returncode == 130, err[-2000:]
+    assert rc == 130, err[-2000:]
     summary = json.loads(out)
     assert summary["security"]["backend"] == "rclpy" and summary["stopper_cause"] == "manual"

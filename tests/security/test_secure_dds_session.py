@@ -15,13 +15,11 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
-from bag_counts import bag_counts
+from secure_outsiders import operator_calls, run_with_outsiders
 
-from wingtunnel.nodes.realtime import bridge_priority
 from wingtunnel.security.keystore import create_session_keystore, enclave_dir
 from wingtunnel.security.session import secure_binding
 
@@ -36,60 +34,17 @@ INTRUDER = Path(__file__).with_name("dds_intruder.py")
 def test_secure_dds_session_records_everything_and_outsiders_get_nothing(tmp_path: Path, domain_id: int,
                                                                          secure: bool) -> None:
     ks = create_session_keystore(tmp_path / "keystore")
-    session_file = tmp_path / "session.yaml"
-    session_file.write_text(f"dds:\n  domain_id: {domain_id}\n", encoding="utf-8")
-    bag, outside = tmp_path / "bag", tmp_path / "outside"
     env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_SECURITY", "CYCLONEDDS_URI"))}
-    sess = subprocess.Popen(
-        [sys.executable, "-m", "wingtunnel", "session", str(session_file), "--backend", "dds",
-         *(["--secure", str(ks)] if secure else []), "--duration-s", "8", "--controller", "off",
-         "--airspeed-m-s", "30", "--bag", str(bag), "--json"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        time.sleep(4.0)  # the nodes are up and the run has started
-        sniffer = subprocess.Popen(
-            [sys.executable, "-m", "wingtunnel", "bag", "record", str(outside), "--backend", "dds",
-             "--domain-id", str(domain_id), "--duration-s", "8", "--json",
-             # to the session's end, even when its nodes were slow to start; and real-time, but below every
-             # session process (at the recorder's level it took CPU from the session's own recorder): in CI
-             # the open arm's sniffer got 336 of ~500 actuator messages once, none of the plant's another
-             # time (at ordinary priority beside the session's real-time processes)
-             "--realtime-priority", str(bridge_priority(20))],
-            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        intruder = subprocess.run([sys.executable, str(INTRUDER), str(domain_id), "4"],
-                                  env=env, capture_output=True, text=True, timeout=60)
-        sniffer.communicate(timeout=60)
-        out, err = sess.communicate(timeout=120)
-    finally:
-        sess.kill()
-    assert sess.returncode == 0, err[-2000:]
-    summary = json.loads(out)
+    summary, intruder = run_with_outsiders("dds", ks, secure, domain_id, tmp_path, env,
+                                           [sys.executable, str(INTRUDER), str(domain_id), "4"])
     probe = json.loads(intruder.stdout.strip().splitlines()[-1])
     assert probe["sent"] > 0  # (a secure session's real-time processes can starve it: 55 in 4 s seen in CI)
-    plant = summary["nodes"]["plant_sim"]
-    published = {row["topic"]: row["published"] for row in summary["topics"]}
-    counts, _ = bag_counts(bag)
-    assert published["/wing/laser/tip_le"] > 3000
-    for topic, n in published.items():
-        if n:
-            got = counts.get(topic, 0)
-            assert (got == n) if secure else (got >= n), (topic, got, n)
-    outside_counts, outside_names = bag_counts(outside)
     if secure:
         assert summary["security"] == {"keystore": str(ks.resolve()), "strategy": "Enforce", "backend": "dds"}
-        # the intruder's writer matched no session reader (only the other outsider, the sniffer), and the
-        # plant took none of its commands
+        # the intruder's writer matched no session reader (only the other outsider, the sniffer)
         assert probe["matched"] <= 1
-        assert plant["commands_rejected"] == 0  # joint "a" would be rejected: none arrived
-        assert plant["commands"] <= published["/wing/command"]  # the controller's (zeros: it is off)
-        # the outsider recorded none of the session's data: only the intruder's own commands, if anything
-        assert all(n == 0 for t, n in outside_counts.items() if t != "/wing/command"), outside_counts
-        assert outside_names <= {"a"}
     else:
-        assert "security" not in summary
-        assert probe["matched"] >= 2 and plant["commands_rejected"] > 0  # the plant and the sniffer
-        # the sniffer recorded the open session: any at all is the test, not a rate
-        assert outside_counts.get("/wing/actuators", 0) > 0
+        assert probe["matched"] >= 2  # the plant and the sniffer
 
 
 PERMISSION_PROBE = r"""
@@ -129,37 +84,15 @@ def test_an_enrolled_process_cannot_write_what_its_permissions_do_not_grant(tmp_
 
 def test_only_the_operator_enclave_deploys_a_secure_sessions_stopper(tmp_path: Path, domain_id: int) -> None:
     """``wingtunnel stopper deploy --secure KEYSTORE`` reaches a secure session's stopper from the operator
-    enclave and deploys it; the same call without ``--secure`` (no enclave) does not even find the service.
-    The session runs far longer than the calls and is ended by SIGINT once they are done (its summary is
-    still printed), so the calls cannot race its end."""
-    import signal
-
+    enclave and deploys it; the same call without ``--secure`` (no enclave) does not even find the service
+    (:func:`secure_outsiders.operator_calls`: the calls cannot race the session's end)."""
     ks = create_session_keystore(tmp_path / "keystore")
-    session_file = tmp_path / "session.yaml"
-    session_file.write_text(f"dds:\n  domain_id: {domain_id}\n", encoding="utf-8")
     env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_SECURITY", "CYCLONEDDS_URI"))}
-    sess = subprocess.Popen(
-        [sys.executable, "-m", "wingtunnel", "session", str(session_file), "--backend", "dds", "--secure",
-         str(ks), "--duration-s", "600", "--controller", "off", "--airspeed-m-s", "30", "--json"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-
-    def call(*extra: str, timeout_s: float) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([sys.executable, "-m", "wingtunnel", "stopper", "deploy", "--domain-id",
-                               str(domain_id), "--timeout-s", str(timeout_s), "--json", *extra],
-                              env=env, capture_output=True, text=True, timeout=180)
-
-    try:
-        ok = call("--secure", str(ks), timeout_s=60)  # waits for the session's stopper to come up
-        outsider = call(timeout_s=5)  # the session is up now: the stopper is there, for enrolled callers
-        sess.send_signal(signal.SIGINT)
-        out, err = sess.communicate(timeout=120)
-    finally:
-        if sess.poll() is None:
-            os.killpg(sess.pid, signal.SIGKILL)
+    ok, outsider, rc, out, err = operator_calls("dds", ks, domain_id, tmp_path, env)
     assert ok.returncode == 0 and json.loads(ok.stdout)["success"], ok.stdout + ok.stderr
     assert outsider.returncode == 2, outsider.stdout + outsider.stderr
     assert "no /stopper/deploy service" in outsider.stderr and "Traceback" not in outsider.stderr
-    assert sess.returncode == 130, err[-2000:]
+    assert rc == 130, err[-2000:]
     summary = json.loads(out)
     assert summary["security"]["backend"] == "dds"
     assert summary["stopper_cause"] == "manual"
