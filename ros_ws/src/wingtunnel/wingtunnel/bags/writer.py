@@ -118,7 +118,10 @@ class BagWriter:
     compression
         Chunk compression: ``zstd`` (default), ``lz4`` or ``none``.
     chunk_size_bytes
-        A chunk is closed once its uncompressed size exceeds this.
+        A chunk is closed once its uncompressed size exceeds this. The close (zstd, CRC, the chunk's
+        message indexes) runs on the recording thread and holds up every message behind it: 64 KiB costs
+        ~1 ms of CPU, 512 KiB (the previous default) 6-10 ms, seen as 10-25 ms receive stalls in a
+        default session's bag (docs/benchmarks.md, twelfth session).
     chunk_interval_s
         A chunk is also closed once it is this old (wall clock), so a killed process loses little.
     custom_data
@@ -128,7 +131,7 @@ class BagWriter:
     """
 
     def __init__(self, bag_dir: Path | str, *, compression: str = "zstd",
-                 chunk_size_bytes: int = 512 * 1024, chunk_interval_s: float = 1.0,
+                 chunk_size_bytes: int = 64 * 1024, chunk_interval_s: float = 1.0,
                  custom_data: Mapping[str, str] | None = None) -> None:
         if compression not in COMPRESSIONS:
             raise ConfigError(f"compression: expected one of {sorted(COMPRESSIONS)}, got {compression!r}")
