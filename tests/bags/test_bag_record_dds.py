@@ -79,3 +79,44 @@ def test_record_process_records_dds_topics(tmp_path: Path) -> None:
     from wingtunnel.bags.recorder import PARAMS_RECORD
     stored = BagReader(bag).mcap_metadata()[PARAMS_RECORD]
     assert json.loads(stored["stopper"]) == {"sensors": ["tip_le"], "persistence_samples": 3}
+
+
+def test_record_process_raises_its_dds_receive_threads_above_itself(tmp_path: Path) -> None:
+    """``--receive-priority``: DDS's receive, delivery and timed-event threads get SCHED_FIFO at that
+    priority, the recorder's own thread keeps ``--realtime-priority``. DDS names its threads some time after
+    they start (right after the participant was created a recorder's threads were all still ``python``), so
+    the recorder retries from its loop: read back from /proc while it runs. A session sets them above its
+    nodes: with them at the recorder's priority, processes between the two starving it for 1 s at a time
+    overflowed its socket and lost thousands of samples (docs/benchmarks.md, twelfth session)."""
+    pytest.importorskip("cyclonedds")
+    from wingtunnel.nodes.realtime import thread_priorities
+
+    probe = subprocess.run([sys.executable, "-c", "from wingtunnel.nodes.realtime import make_realtime;"
+                            "print(make_realtime(3))"], capture_output=True, text=True)
+    if probe.stdout.strip() != "fifo:3":
+        pytest.skip("no SCHED_FIFO here (needs root or CAP_SYS_NICE)")
+    domain = 100 + (os.getpid() + 7) % 100
+    env = {k: v for k, v in os.environ.items() if k != "CYCLONEDDS_URI"}
+    env["ROS_DOMAIN_ID"] = str(domain)
+    proc = subprocess.Popen([sys.executable, "-m", "wingtunnel", "bag", "record", str(tmp_path / "bag"),
+                             "--topics", "/wing/laser/tip_le", "--json", "--domain-id", str(domain),
+                             "--realtime-priority", "3", "--receive-priority", "5"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        seen: dict[str, tuple[int, int]] = {}
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end:
+            seen = thread_priorities(proc.pid)
+            if all(seen.get(n) == (1, 5) for n in ("recv", "tev", "dq.user")):
+                break
+            time.sleep(0.1)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    for name in ("recv", "tev", "dq.user"):
+        assert seen.get(name) == (1, 5), seen  # SCHED_FIFO 5
+    main = [v for k, v in seen.items() if k not in ("recv", "tev", "dq.user", "gc", "dq.builtins")]
+    assert main and all(v == (1, 3) for v in main), seen  # the recorder's own thread: its own priority
+    result = json.loads(out)
+    assert result["realtime"] == "fifo:3" and result["receive_realtime"] == "fifo:5"

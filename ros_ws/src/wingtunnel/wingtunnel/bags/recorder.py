@@ -265,7 +265,7 @@ def record_main(args: Any) -> int:
     from wingtunnel.errors import ConfigError
     from wingtunnel.msgs.topics import topic_spec
     from wingtunnel.nodes.lifeline import die_with_parent
-    from wingtunnel.nodes.realtime import make_realtime
+    from wingtunnel.nodes.realtime import ReceiveThreads, make_realtime
 
     die_with_parent()  # started by a session: close the bag and stop when the session process dies
     # before the backend starts its threads, which inherit it (set from outside after the start, DDS's
@@ -293,6 +293,7 @@ def record_main(args: Any) -> int:
             raise ConfigError(f"--node-params {node}: cannot read {path!r} ({exc})") from None
     backend = create_backend(args.backend, **options)
     recorder = BagRecorder(backend, args.bag, specs)
+    receive = ReceiveThreads(int(getattr(args, "receive_priority", 0) or 0))
     for node, params in node_params.items():
         recorder.set_node_parameters(node, params)
     stop = {"flag": False}
@@ -313,6 +314,7 @@ def record_main(args: Any) -> int:
                 backend.spin(until_ns=backend_now(backend) + 100_000_000)
             else:
                 _spin_wall(backend, 0.1)
+            receive.raise_pending()
     finally:
         drain = getattr(backend, "drain", None)
         if callable(drain):  # what the readers still hold goes into the bag before it is closed
@@ -325,7 +327,7 @@ def record_main(args: Any) -> int:
             pass
     result = {"bag": str(recorder.bag_dir), "topics": {r.topic: r.recorded for r in rows},
               "rows": [r.as_dict() for r in rows], "errors": recorder.errors, **figures,
-              "realtime": realtime}
+              "realtime": realtime, "receive_realtime": receive.status}
     if args.json:
         print(json.dumps(result))
     else:

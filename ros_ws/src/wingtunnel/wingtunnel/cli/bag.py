@@ -42,6 +42,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     rec.add_argument("--realtime-priority", type=int, default=0, metavar="P",
                      help="SCHED_FIFO priority 1..99 where permitted, set before any thread starts "
                      "(0: ordinary)")
+    rec.add_argument("--receive-priority", type=int, default=0, metavar="P",
+                     help="SCHED_FIFO priority of the DDS receive threads, set once they run (0: as the "
+                     "process); a session sets them above its nodes so that a busy machine delays the "
+                     "recording instead of overflowing its socket")
     rec.add_argument("--json", action="store_true", help="print the final counts as one JSON object")
 
 

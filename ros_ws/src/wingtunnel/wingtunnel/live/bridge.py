@@ -44,6 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime-priority", type=int, default=0,
                    help="SCHED_FIFO priority 1..99 where permitted (0: ordinary scheduling); a session gives "
                         "its bridge one below its recorder's")
+    p.add_argument("--receive-priority", type=int, default=0,
+                   help="SCHED_FIFO priority of the DDS receive threads, set once they run (0: as the "
+                        "process); a session sets them above its nodes")
     return p
 
 
@@ -61,7 +64,7 @@ def _spin(backend: Any, seconds: float) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from wingtunnel.nodes.lifeline import die_with_parent
-    from wingtunnel.nodes.realtime import make_realtime
+    from wingtunnel.nodes.realtime import ReceiveThreads, make_realtime
     from wingtunnel.transport import create_backend
 
     die_with_parent()  # started by a session: stop when the session process dies
@@ -81,6 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"wingtunnel.live: error: {exc}", file=sys.stderr)
         return 2
     backend = create_backend(args.backend, **options)
+    receive = ReceiveThreads(int(args.receive_priority))
     # the high-rate topics only once a client subscribes (as Foxglove's ROS bridge): a bridge nobody
     # watches reads ~0.2k messages a second instead of ~5k, and one watching two lasers ~2k
     tap = attach(backend, server, sensors=args.sensors, lazy_above_hz=BRIDGE_LAZY_ABOVE_HZ)
@@ -101,6 +105,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         while not stop["flag"] and (t_end is None or time.monotonic() < t_end):
             tap.poll()  # readers for what clients subscribed meanwhile (at most one slice late)
             _spin(backend, SPIN_SLICE_S)
+            receive.raise_pending()
     finally:
         result = tap.close()
         result.update(cpu.figures())  # before the shutdown closes the sockets whose drops it counts
@@ -110,5 +115,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         except Exception:  # pragma: no cover - best effort
             pass
     result["realtime"] = realtime
+    result["receive_realtime"] = receive.status
     print(json.dumps(result), flush=True)
     return 0

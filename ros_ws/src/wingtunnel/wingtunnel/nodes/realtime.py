@@ -11,9 +11,11 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import os
+import time
 
-__all__ = ["bridge_priority", "lock_current_memory", "make_realtime", "minimal_timer_slack",
-           "recorder_priority"]
+__all__ = ["RECEIVE_THREADS", "ReceiveThreads", "bridge_priority", "lock_current_memory", "make_realtime",
+           "minimal_timer_slack", "raise_receive_threads", "receive_priority", "recorder_priority",
+           "thread_priorities"]
 
 _MCL_CURRENT = 1
 _PR_SET_TIMERSLACK = 29
@@ -41,6 +43,103 @@ def bridge_priority(node_priority: int) -> int:
     """A session's Foxglove bridge: real-time when the nodes are, below the recorder (at least 1). Both
     must take every sample; an ordinary process beside SCHED_FIFO nodes is starved when they are busy."""
     return 0 if node_priority <= 0 else max(1, node_priority - 10)
+
+
+RECEIVE_THREADS = ("recv", "recvUC", "recvMC", "recvMCUC", "dq.user", "tev")
+"""Cyclone DDS's threads that carry a sample from the socket into a reader's history and acknowledge it: the
+receive thread(s), the user-data delivery queue and the timed-event thread (ACKNACKs, heartbeats)."""
+
+
+def receive_priority(node_priority: int) -> int:
+    """A lossless subscriber's DDS receive threads (the recorder's, the live bridge's): one above the
+    nodes, so that they keep draining the socket while the subscriber's own Python, below the nodes, waits.
+
+    Measured (twelfth session, docs/benchmarks.md): with the recorder's threads all at its priority, two
+    busy processes between it and the nodes starved it for 1 s at a time; its socket overflowed (18695
+    drops) and thousands of samples were lost, which the publishers' keep-last-10 history cannot repair.
+    The receive threads use ~0.07 core, so running them above the nodes costs the nodes little."""
+    return 0 if node_priority <= 0 else min(99, node_priority + 1)
+
+
+def _threads() -> list[tuple[int, str]]:
+    out: list[tuple[int, str]] = []
+    try:
+        tasks = os.listdir("/proc/self/task")
+    except OSError:  # pragma: no cover - not Linux
+        return out
+    for t in tasks:
+        try:
+            with open(f"/proc/self/task/{t}/comm", encoding="utf-8") as f:
+                out.append((int(t), f.read().strip()))
+        except (OSError, ValueError):  # the thread ended meanwhile
+            continue
+    return out
+
+
+def raise_receive_threads(priority: int, names: tuple[str, ...] = RECEIVE_THREADS) -> set[str]:
+    """Give this process's threads named ``names`` (DDS's, started by the backend) SCHED_FIFO ``priority``;
+    return the names of those that got it (see :class:`ReceiveThreads`)."""
+    done: set[str] = set()
+    if priority <= 0 or not hasattr(os, "sched_setscheduler"):
+        return done
+    for tid, name in _threads():
+        if name in names:
+            try:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(min(priority, 99))))
+                done.add(name)
+            except (PermissionError, OSError):
+                continue
+    return done
+
+
+class ReceiveThreads:
+    """:func:`raise_receive_threads` until every thread of :data:`RECEIVE_THREADS` that DDS runs got the
+    priority: DDS names its threads from inside them, some time after they start (right after the
+    participant was created, a recorder's six threads were all still called ``python``), so a process calls
+    :meth:`raise_pending` from its loop (cheap once done, and it stops trying after ``give_up_s``)."""
+
+    def __init__(self, priority: int, give_up_s: float = 10.0) -> None:
+        self.priority = priority
+        self.raised: set[str] = set()
+        self._deadline = time.monotonic() + give_up_s
+        self.done = priority <= 0 or not hasattr(os, "sched_setscheduler")
+        self.raise_pending()
+
+    @property
+    def status(self) -> str:
+        """``fifo:<prio>`` once the receive thread itself has it, else ``none``."""
+        return f"fifo:{self.priority}" if "recv" in self.raised or "recvUC" in self.raised else "none"
+
+    def raise_pending(self) -> None:
+        if self.done:
+            return
+        names = tuple(n for n in RECEIVE_THREADS if n not in self.raised)
+        self.raised.update(raise_receive_threads(self.priority, names))
+        # one receive thread (the default) or several (recvUC, recvMC): done once the delivery and the
+        # timed-event threads have it too
+        receiving = "recv" in self.raised or "recvUC" in self.raised
+        if (receiving and {"tev", "dq.user"} <= self.raised) or time.monotonic() > self._deadline:
+            self.done = True
+
+
+def thread_priorities(pid: int | str = "self") -> dict[str, tuple[int, int]]:
+    """``{thread name: (policy, rt_priority)}`` of process ``pid`` from ``/proc`` (policy 1 = SCHED_FIFO;
+    the last thread of a name wins)."""
+    out: dict[str, tuple[int, int]] = {}
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return out
+    for t in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{t}/stat", encoding="utf-8") as f:
+                stat = f.read()
+        except OSError:
+            continue
+        name = stat[stat.index("(") + 1:stat.rindex(")")]
+        fields = stat[stat.rindex(")") + 2:].split()
+        out[name] = (int(fields[38]), int(fields[37]))  # stat fields 41 (policy) and 40 (rt_priority)
+    return out
 
 
 def lock_current_memory() -> bool:

@@ -29,7 +29,7 @@ from wingtunnel.config.session import node_parameters
 from wingtunnel.errors import ConfigError
 from wingtunnel.nodes.lifeline import PARENT_ENV, signals_as_interrupt, signals_handled
 from wingtunnel.nodes.models import laser_names
-from wingtunnel.nodes.realtime import bridge_priority, recorder_priority
+from wingtunnel.nodes.realtime import bridge_priority, receive_priority, recorder_priority
 
 __all__ = [
     "detection_latency_s",
@@ -498,6 +498,10 @@ def _run_processes(
                     # just below the nodes, set by the recorder itself before its threads start
                     "--realtime-priority",
                     str(recorder_priority(rt_prio)),
+                    # its DDS receive threads above the nodes: a busy machine delays the recording, its
+                    # socket does not overflow (nodes.realtime.receive_priority)
+                    "--receive-priority",
+                    str(receive_priority(rt_prio)),
                     "--node-params",
                     *(f"{n}={tmpd / f'{n}.params.json'}" for n in order),
                 ]
@@ -521,6 +525,8 @@ def _run_processes(
                     # a lossless subscriber like the recorder, so real-time too, just below it (issue 13)
                     "--realtime-priority",
                     str(bridge_priority(rt_prio)),
+                    "--receive-priority",
+                    str(receive_priority(rt_prio)),
                 ]
                 bridge = subprocess.Popen(
                     cmd, env=env_of("live", backend, tmpd), stdout=subprocess.PIPE,
@@ -574,7 +580,8 @@ def _run_processes(
             except (ValueError, IndexError):
                 bag_info = {"bag": str(bag), "rows": None}
             recorder_figures = {k: bag_info.get(k)
-                                for k in ("cpu_s", "run_wall_s", "cpu_fraction", "socket_drops", "realtime")}
+                                for k in ("cpu_s", "run_wall_s", "cpu_fraction", "socket_drops", "realtime",
+                                          "receive_realtime")}
             if bag_info.get("rows"):
                 from wingtunnel.bags.recorder import reconcile
 
