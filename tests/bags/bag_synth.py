@@ -108,12 +108,15 @@ def make_synthetic(path: Path, n_ms: int = 2000, **writer_options: Any) -> Synth
 
 def mini_stopper_session(path: Path, *, step_at_ms: int = 1200, duration_ms: int = 2000,
                          stopper: dict[str, Any] | None = None,
-                         recorded_extra: dict[str, Any] | None = None) -> dict[str, Any]:
+                         recorded_extra: dict[str, Any] | None = None,
+                         receive_time: Any = None) -> dict[str, Any]:
     """A small inproc session: a fake plant (1 kHz laser stepping from 0 to 25 mm displacement at
     ``step_at_ms``; range window 0.05..0.15 m) and the real stopper node, recorded by BagRecorder.
 
     Returns the resolved stopper parameters (``recorded_extra`` is added to the recorded copy only, as a
-    bag from an older node version would carry keys the node no longer has).
+    bag from an older node version would carry keys the node no longer has). ``receive_time(t_ns) -> ns``:
+    the recorder's receive (log) time of a message sent at ``t_ns`` (default the same instant), e.g. a
+    recorder that stalled; the send time is recorded as ``publish_time``.
     """
     from wingtunnel.bags.recorder import BagRecorder
     from wingtunnel.msgs.topics import all_topics, topic_spec
@@ -121,7 +124,21 @@ def mini_stopper_session(path: Path, *, step_at_ms: int = 1200, duration_ms: int
     from wingtunnel.transport.inproc import InprocBackend
 
     backend = InprocBackend()
-    rec = BagRecorder(backend, path, all_topics(("tip_le",)))
+    from wingtunnel.bags.writer import BagWriter
+
+    original = BagWriter.write_cdr
+    if receive_time is not None:  # the recorder's callbacks bind write_cdr when they are made
+
+        def late(self: Any, topic: str, data: Any, log_time_ns: int,
+                 publish_time_ns: int | None = None) -> None:
+            sent = log_time_ns if publish_time_ns is None else publish_time_ns
+            original(self, topic, data, receive_time(sent), sent)
+
+        BagWriter.write_cdr = late  # type: ignore[method-assign]
+    try:
+        rec = BagRecorder(backend, path, all_topics(("tip_le",)))
+    finally:
+        BagWriter.write_cdr = original  # type: ignore[method-assign]
     plant = backend.create_node("plant_sim")
     spec = topic_spec("/wing/laser/tip_le")
     pub = plant.create_publisher(spec.typename, spec.name, spec.qos)

@@ -3,6 +3,7 @@ the logic (here: its parameters) moves a deploy event."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -105,3 +106,28 @@ def test_replay_does_not_wait_for_the_sessions_subscribers(session_bag: Path) ->
     res = replay_bag(session_bag, ["stopper"], param_overrides={
         "stopper": {"wait_for_subscribers": {"/safety/state": 3, "/diagnostics": 3}}})
     assert res.recorded_events == res.replayed_events, "\n".join(res.event_diff())
+
+
+def test_replay_plays_at_send_times_so_a_stalled_recorder_fakes_no_dropout(tmp_path: Path) -> None:
+    """A recorder whose own thread waited (a chunk close, a busy machine) stamps the messages behind it late:
+    its receive times jump by the stall while the send times stay on the 1 ms grid. Seen in default dds
+    sessions' bags on a slow VM (receive-time gaps of 40 ms to 3 s): a replay on the receive times saw a
+    sensor dropout and deployed on ``sensor_timeout``, which the live stopper (which got every sample one
+    transport delay after it was sent) never did. Played at the send times, the replay decides as the
+    session did."""
+    from wingtunnel.bags.replay import play_time_ns
+
+    stall = (600_000_000, 900_000_000)  # nothing logged from 0.6 s to 0.9 s, then the backlog at once
+
+    def receive_time(sent: int) -> int:
+        return stall[1] + (sent - stall[0]) // 1000 if stall[0] <= sent < stall[1] else sent
+
+    bag = tmp_path / "stalled"
+    mini_stopper_session(bag, step_at_ms=10_000, duration_ms=2000, receive_time=receive_time)
+    msgs = list(BagReader(bag).messages(["/wing/laser/tip_le"]))
+    logs = sorted(m.log_time_ns for m in msgs)
+    assert max(b - a for a, b in itertools.pairwise(logs)) >= 290_000_000  # the bag does hold the stall
+    assert [play_time_ns(m) for m in msgs] == [m.publish_time_ns for m in msgs]
+    res = replay_bag(bag, ["stopper"])
+    assert res.recorded_events == [], res.recorded_events  # the live stopper never deployed
+    assert res.replayed_events == [], "\n".join(res.event_diff())

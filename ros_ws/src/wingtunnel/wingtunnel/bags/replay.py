@@ -5,10 +5,17 @@
 the parameters the session stored in the bag, and feeds them the recorded messages of every topic they
 subscribe to, on the bag's time:
 
-- the *player* node is created first and ticks on the grid of the recorded log times (their greatest common
-  step from the session start, e.g. 1 ms); at each tick it publishes the messages logged at that instant, so
-  at equal instants the inputs arrive before the replayed nodes' own timers fire — the order of a session in
-  which the publishers (plant_sim) were set up before the consumers;
+- each message is played at its *send* time (the bag's ``publish_time``: the publisher's source timestamp,
+  as rosbag2 records it) when the bag has one (after the message's receive time minus at most
+  ``SEND_TIME_WINDOW_NS``, never after it), else at its receive time (``log_time``). The receive time is the
+  recorder's: on a busy machine a recorder whose own thread waited stamps late, seconds late in the slow
+  hours of the bench VM (docs/benchmarks.md, twelfth session), and a replay on those times saw sensor and
+  controller dropouts the live stopper never saw (a false ``sensor_timeout`` / ``controller_timeout``
+  deploy). The send time is what the live subscribers got, one transport delay later;
+- the *player* node is created first and ticks on the grid of those play times (their greatest common step
+  from the session start, e.g. 1 ms; at least 10 us); at each tick it publishes the messages due at that
+  instant, so at equal instants the inputs arrive before the replayed nodes' own timers fire — the order of a
+  session in which the publishers (plant_sim) were set up before the consumers;
 - topics that a replayed node publishes itself are not fed from the bag (on shared topics such as
   ``/diagnostics`` only the statuses of other nodes are fed);
 - every publisher the replayed nodes create is tapped; the taps and the recorded messages of the same
@@ -43,7 +50,8 @@ from wingtunnel.bags.recorder import PARAMS_RECORD, SESSION_RECORD
 from wingtunnel.errors import ConfigError
 from wingtunnel.msgs.typestore import deserialize
 
-__all__ = ["REPLAYABLE_NODES", "Event", "ReplayResult", "extract_events", "format_result", "replay_bag"]
+__all__ = ["REPLAYABLE_NODES", "SEND_TIME_WINDOW_NS", "Event", "ReplayResult", "extract_events",
+           "format_result", "play_time_ns", "replay_bag"]
 
 REPLAYABLE_NODES: dict[str, str] = {"controller": "wingtunnel.nodes.controller",
                                     "stopper": "wingtunnel.nodes.stopper"}
@@ -51,6 +59,16 @@ REPLAYABLE_NODES: dict[str, str] = {"controller": "wingtunnel.nodes.controller",
 stopper): replayed nodes are created in this order, so their timers tie-break as in the session."""
 EVENT_TOPICS = ("/stopper/command", "/safety/state", "/tunnel/speed_request")
 _MIN_GRID_NS = 10_000
+SEND_TIME_WINDOW_NS = 10_000_000_000
+"""A send time more than this before the receive time (or after it, or zero) is not used: another host's
+clock, or a writer that does not record send times."""
+
+
+def play_time_ns(m: BagMessage) -> int:
+    """When the replay plays ``m``: its send time where the bag has a plausible one, else its receive time
+    (module docstring)."""
+    p, log = m.publish_time_ns, m.log_time_ns
+    return p if 0 < p <= log and log - p <= SEND_TIME_WINDOW_NS else log
 
 
 @dataclass(frozen=True)
@@ -334,13 +352,13 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
     end = stats.message_end_time if stats.message_count else 0
     t0 = min(int(session.get("start_ns", 0 if start < 10**15 else start)), start)
 
-    # time grid: greatest common step of every log time from the session start (1 ms for a 1 kHz plant)
-    steps = {m.log_time_ns - t0 for m in reader.messages() if m.log_time_ns > t0}
+    # time grid: greatest common step of every play time from the session start (1 ms for a 1 kHz plant)
+    steps = {t - t0 for t in map(play_time_ns, reader.messages()) if t > t0}
     grid = max(reduce(math.gcd, steps, 0) or 1_000_000, _MIN_GRID_NS)
 
     sim = InprocBackend(start_ns=t0)
     player = sim.create_node("bag_player")
-    state: dict[str, Any] = {"inputs": [], "i": 0, "pubs": {}, "dds": None, "dds_iter": iter(()),
+    state: dict[str, Any] = {"inputs": [], "times": [], "i": 0, "pubs": {}, "dds": None, "dds_iter": iter(()),
                              "dds_next": None, "dds_pubs": {}}
     excluded = set(nodes)
     counts: dict[str, int] = {}
@@ -348,8 +366,9 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
 
     def feed(now: int) -> None:
         inputs: list[BagMessage] = state["inputs"]
+        times: list[int] = state["times"]
         i = state["i"]
-        while i < len(inputs) and inputs[i].log_time_ns <= now:
+        while i < len(inputs) and times[i] <= now:
             m = inputs[i]
             msg = m.msg
             if m.typename == "diagnostic_msgs/msg/DiagnosticArray":
@@ -360,7 +379,7 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
             i += 1
         state["i"] = i
         nxt = state["dds_next"]
-        while nxt is not None and nxt.log_time_ns <= now:
+        while nxt is not None and play_time_ns(nxt) <= now:
             state["dds_pubs"][nxt.topic].publish(deserialize(nxt.data, nxt.typename))
             nxt = next(state["dds_iter"], None)
         state["dds_next"] = nxt
@@ -408,7 +427,8 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
     diag_type = "diagnostic_msgs/msg/DiagnosticArray"
     input_topics = sorted({t for rp in replayed.values() for t in rp.tap.subscribed if t in topics
                            and (t not in published_by_test or topics[t].typename == diag_type)})
-    state["inputs"] = list(reader.messages(input_topics))
+    state["inputs"] = sorted(reader.messages(input_topics), key=play_time_ns)  # stable: log order on ties
+    state["times"] = [play_time_ns(m) for m in state["inputs"]]
     state["pubs"] = {t: player.create_publisher(topics[t].typename, t, topics[t].qos) for t in input_topics}
     counts.update(dict.fromkeys(input_topics, 0))
     if backend == "dds":
@@ -420,7 +440,7 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
         state["dds"] = dds
         state["dds_pubs"] = {t: dds_node.create_publisher(info.typename, t, info.qos)
                              for t, info in topics.items()}
-        state["dds_iter"] = iter(reader.messages())
+        state["dds_iter"] = iter(sorted(reader.messages(), key=play_time_ns))
         state["dds_next"] = next(state["dds_iter"], None)
         dds.spin_for(delay_s)  # discovery before playback (ros2 bag play --delay)
 
