@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import types
+
 import pytest
 
-from wingtunnel.nodes.timing import LoopTimer
+from wingtunnel.nodes.timing import LoopTimer, timer_lateness_ns
+from wingtunnel.transport import timing as sched
 
 
 def test_on_time_loop_has_no_jitter_or_misses() -> None:
@@ -31,6 +34,52 @@ def test_late_wakeups_skipped_periods_and_overruns() -> None:
     assert s["deadline_misses"] == 3
     assert s["lateness_p99_us"] == pytest.approx(200.0, rel=0.05)  # lateness of the late wake-up
     assert s["jitter_max_us"] == pytest.approx(2100.0)  # 3.1 ms period instead of 1 ms
+
+
+def test_loop_counts_the_misses_its_timer_counted_after_a_late_first_tick(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A node's loop figures follow its timer's deadlines, not a grid from its first tick's start.
+
+    The real scheduler (:class:`DeadlineLoop`) on a fake clock runs a 1 kHz callback the way the plant's is
+    run: the first tick starts 5.3 ms late (start-up: the node was created 5 periods before its loop ran) and
+    runs 2.4 ms (the scheduler skips those 5 deadlines and 2 more), the others
+    take 0.35-0.45 ms and one in 500 runs 1.6 ms. Before the loop took the timer's lateness, its grid from
+    the first start ran 0.7 ms ahead of the timer's after that first skip: it counted 6 of the 7 skipped
+    deadlines and all 2994 ticks as overruns (a 60 s default session's plant reported 40041 deadline misses
+    with its timer on time)."""
+    clock = types.SimpleNamespace(t=0)
+    monkeypatch.setattr(sched, "time", types.SimpleNamespace(monotonic_ns=lambda: clock.t))
+    P = 1_000_000
+
+    def wait(timeout_ns: int) -> int:  # nothing arrives: time passes to the deadline
+        clock.t += timeout_ns
+        return 0
+
+    loop = sched.DeadlineLoop(wait, lambda now: None)
+    timer = sched.PeriodicTimer(P, lambda: None)
+    lt = LoopTimer(P)
+    long_ticks = 0
+
+    def tick() -> None:
+        nonlocal long_ticks
+        n = lt.ticks
+        lt.begin(clock.t, timer_lateness_ns(timer))
+        work = 2_400_000 if n == 0 else 1_600_000 if n % 500 == 499 else 350_000 + 50_000 * (n % 3)
+        long_ticks += work > P
+        clock.t += work
+        lt.end(clock.t)
+
+    timer.callback = tick
+    loop.add(timer, 10 * P - 5_300_000)  # the first tick 5.3 ms late
+    clock.t = 10 * P
+    loop.run(types.SimpleNamespace(is_set=lambda: False), until_mono_ns=3010 * P)
+
+    assert timer.stats.missed >= 5 + 2 + 5  # start-up, the first tick's two, one for each long tick after it
+    s = lt.summary()
+    assert s["skipped_periods"] == timer.stats.missed - 5  # the start-up deadlines are not the loop's misses
+    assert s["overruns"] == long_ticks  # exactly the ticks that ran past their next deadline
+    assert s["ticks"] == timer.stats.fired
+    assert s["lateness_p99_us"] < 1.0  # the scheduler ran every other tick on its deadline
 
 
 def test_udp_drops_counts_what_the_kernel_dropped_on_this_processs_full_socket() -> None:

@@ -26,7 +26,7 @@ from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.compensator import Compensator, Schedule, ZeroCompensator, load_schedule
 from wingtunnel.nodes.subscriber_gate import GATE_FIELDS, SubscriberGate
-from wingtunnel.nodes.timing import LoopTimer, Ring
+from wingtunnel.nodes.timing import LoopTimer, Ring, timer_lateness_ns
 from wingtunnel.transport.port import Node
 
 __all__ = ["NODE_NAME", "PARAMETERS", "ControllerNode", "setup"]
@@ -263,7 +263,8 @@ class ControllerNode:
         now = node.now_ns()
         if not self._gate.opened and not self._gate.is_open(now):
             return  # no command before every subscriber of the session has matched (wait_for_subscribers)
-        self.loop.begin(now)
+        late = timer_lateness_ns(self.timer)
+        self.loop.begin(now, late)
         last = self._last_rx_ns
         if last is not None:
             gap = now - last
@@ -287,7 +288,7 @@ class ControllerNode:
             self._started = True
             self._restart_stats = False
             self.loop = LoopTimer(self.loop.period_ns)
-            self.loop.begin(now)
+            self.loop.begin(now, late)
         if not have_all:
             self.no_sample_ticks += 1
             u = self._zero.step(self.y)

@@ -25,7 +25,7 @@ from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.models import load_node_model
 from wingtunnel.nodes.subscriber_gate import SubscriberGate
-from wingtunnel.nodes.timing import LoopTimer, Ring
+from wingtunnel.nodes.timing import LoopTimer, Ring, timer_lateness_ns
 from wingtunnel.sim.actuators import ActuatorSpec
 from wingtunnel.sim.gust import DrydenGust, GustSource, NoGust, OneMinusCosineGust, SineGust, WhiteNoiseGust
 from wingtunnel.sim.plant import PlantOptions, PlantSimulator
@@ -429,7 +429,7 @@ class PlantSimNode:
     def _on_timer(self) -> None:
         node = self.node
         now = node.now_ns()
-        self.timer_stats.begin(now)
+        self.timer_stats.begin(now, timer_lateness_ns(self.timer))
         s = self.sim
         may_publish = True
         if self.t_start_ns is None:

@@ -30,7 +30,7 @@ import numpy as np
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes.models import laser_names, load_node_model
 from wingtunnel.nodes.stopper import StopperPorts, effective_displacement
-from wingtunnel.nodes.timing import LoopTimer
+from wingtunnel.nodes.timing import LoopTimer, timer_lateness_ns
 from wingtunnel.transport.port import Node
 
 __all__ = ["SupervisorStopperNode", "supervisor_config"]
@@ -271,7 +271,7 @@ class SupervisorStopperNode:
         now = self.node.now_ns()
         if not self.ports.periodic_open(now):
             return
-        self.loop.begin(now)
+        self.loop.begin(now, timer_lateness_ns(self.state_timer))
         self._tick += 1
         self._publish_state(now)
         if self._tick % self._diag_every == 0:

@@ -1,20 +1,27 @@
 """Loop timing measured by the node itself: period jitter, wake-up lateness, overruns, latency.
 
 A node's periodic callback calls :meth:`LoopTimer.begin` first and :meth:`LoopTimer.end` last, with the
-node clock. The loop's deadlines are absolute (``t0 + k * period``, ``t0`` = first call), so lateness does not
-accumulate; a *deadline miss* is a callback that starts more than one period after its deadline (periods were
-skipped) or whose work ends after the next deadline. Samples go to preallocated ring buffers
-(:class:`Ring`), so the loop does not allocate; percentiles are computed only when diagnostics are reported.
+node clock. The loop's deadlines are its timer's: ``begin(now, late_ns)`` takes the lateness the backend's
+timer measured (:func:`timer_lateness_ns`), so a tick's deadline is ``now - late_ns`` and the deadlines
+skipped between two ticks are the timer's own (from the first tick on: deadlines that passed before it
+are start-up). Without ``late_ns`` the deadlines are ``t0 + k * period`` from the first call, which is right
+only if that call was on time: a first tick 0.3 ms late puts that grid 0.7 ms ahead of the timer's after
+the first skip, and every tick longer than 0.3 ms then counts as an overrun. A 60 s default session's plant
+so reported 413 overruns (idle) and 40041 (a bench run) with its timer on time. A *deadline miss* is a
+deadline skipped (no tick for it) or a callback whose work ends after the next deadline. Samples go to
+preallocated ring buffers (:class:`Ring`), so the loop does not allocate; percentiles are computed only
+when diagnostics are reported.
 """
 
 from __future__ import annotations
 
 import os
 import time
+from typing import Any
 
 import numpy as np
 
-__all__ = ["CpuMeter", "LoopTimer", "Ring", "udp_drops"]
+__all__ = ["CpuMeter", "LoopTimer", "Ring", "timer_lateness_ns", "udp_drops"]
 
 
 def udp_drops(pid: int | str = "self") -> int | None:
@@ -94,6 +101,16 @@ class Ring:
         return float(v.max()) if v.size else 0.0
 
 
+def timer_lateness_ns(timer: Any) -> int | None:
+    """How late the running callback of ``timer`` (a :class:`wingtunnel.transport.port.Timer`) started after
+    its deadline, as the backend's scheduler measured it (0 on inproc); ``None`` without a timer (a callback
+    run by hand, as the bench's controller-tick figure does)."""
+    st = getattr(timer, "stats", None)
+    if st is None:
+        return None
+    return max(0, int(st.last_start_ns) - int(st.last_due_ns))
+
+
 class LoopTimer:
     """Per-loop timing statistics (all times integer nanoseconds of the node clock)."""
 
@@ -105,35 +122,51 @@ class LoopTimer:
         self.deadline_misses = 0
         self.overruns = 0
         self.last_start_ns = 0
+        self.due_ns = 0  # the running tick's deadline
         self.period_jitter = Ring(capacity)  # |actual period - nominal|
         self.lateness = Ring(capacity)  # start - deadline
         self.exec_ns = Ring(capacity)
         self._first_ns = 0
 
-    def begin(self, now_ns: int) -> None:
+    def begin(self, now_ns: int, late_ns: int | None = None) -> None:
+        """A tick starts at ``now_ns``; ``late_ns``: how late after its deadline, as its timer measured it
+        (:func:`timer_lateness_ns`; ``None``: the deadlines are ``t0 + k * period`` from the first call)."""
+        period = self.period_ns
+        if late_ns is not None:
+            due = now_ns - late_ns
+            if self.t0_ns is not None:
+                # deadlines between this tick's and the previous one's: periods the timer skipped
+                skipped = (due - self.due_ns + period // 2) // period - 1
+                if skipped > 0:
+                    self.deadline_misses += int(skipped)
+                self.k += 1 + max(0, int(skipped))
+        elif self.t0_ns is not None:
+            self.k += 1
+            due = self.t0_ns + self.k * period
+            late = now_ns - due
+            if late >= period:  # whole periods skipped: count and resynchronise
+                skipped = late // period
+                self.deadline_misses += int(skipped)
+                self.k += int(skipped)
+                due += int(skipped) * period
+        else:
+            due = now_ns
         if self.t0_ns is None:
-            self.t0_ns = now_ns
+            if late_ns is not None:  # the grid point before the first start: its timer's deadlines that
+                due = now_ns - late_ns % period  # passed before the loop ran at all are start-up, not misses
+            self.t0_ns = due
             self._first_ns = now_ns
             self.k = 0
         else:
-            self.k += 1
-            due = self.t0_ns + self.k * self.period_ns
-            late = now_ns - due
-            if late >= self.period_ns:  # whole periods skipped: count and resynchronise
-                skipped = late // self.period_ns
-                self.deadline_misses += int(skipped)
-                self.k += int(skipped)
-                late -= int(skipped) * self.period_ns
-            self.lateness.add(late)
-            self.period_jitter.add(abs(now_ns - self.last_start_ns - self.period_ns))
+            self.lateness.add(now_ns - due)
+            self.period_jitter.add(abs(now_ns - self.last_start_ns - period))
+        self.due_ns = due
         self.last_start_ns = now_ns
         self.ticks += 1
 
     def end(self, now_ns: int) -> None:
         self.exec_ns.add(now_ns - self.last_start_ns)
-        assert self.t0_ns is not None
-        next_due = self.t0_ns + (self.k + 1) * self.period_ns
-        if now_ns > next_due:
+        if now_ns > self.due_ns + self.period_ns:  # the work ran past the next deadline
             self.overruns += 1
 
     def rate_hz(self) -> float:
