@@ -95,6 +95,14 @@ def test_quick_json_contract(quick_result: dict) -> None:
                                             if t["published"] is not None)
     for node in NODES:
         assert _number(r["peak_rss_mb"][node]) and r["peak_rss_mb"][node] > 0
+    # each node's CPU split by thread: its own Python (main) and the DDS library's threads, summing to the
+    # process's CPU as psutil measured it (10 ms ticks per thread over a 2 s run)
+    loop = r["dds_loop"]["500"]
+    for node in NODES:
+        threads = loop["cpu_threads"][node]
+        assert threads["main"] > 0.0, (node, threads)
+        assert any(k.startswith("recv") for k in threads), (node, threads)  # Cyclone's receive thread
+        assert sum(threads.values()) == pytest.approx(loop["cpu_fraction"][node], abs=0.05), (node, threads)
     assert len(r["load_avg_before"]) == 3 and all(_number(x) for x in r["load_avg_before"])
     assert r["quick"] is True
 

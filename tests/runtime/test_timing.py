@@ -82,6 +82,36 @@ def test_loop_counts_the_misses_its_timer_counted_after_a_late_first_tick(
     assert s["lateness_p99_us"] < 1.0  # the scheduler ran every other tick on its deadline
 
 
+def test_thread_cpu_s_names_the_thread_that_used_the_cpu() -> None:
+    """A thread named ``busy`` (prctl, as DDS names its threads) burns 0.3 s of CPU; /proc says it was that
+    thread, not the main one."""
+    import ctypes
+    import threading
+    import time
+
+    from wingtunnel.nodes.realtime import thread_cpu_s
+
+    done = threading.Event()
+    seen: dict[str, float] = {}
+
+    def busy() -> None:
+        ctypes.CDLL(None).prctl(15, b"busy", 0, 0, 0)  # PR_SET_NAME
+        t0 = time.thread_time()
+        while time.thread_time() - t0 < 0.3:
+            pass
+        for _tid, (name, cpu_s) in thread_cpu_s().items():  # while this thread still exists
+            seen[name] = seen.get(name, 0.0) + cpu_s
+        done.set()
+
+    main0 = thread_cpu_s()[threading.get_native_id()][1]
+    th = threading.Thread(target=busy)
+    th.start()
+    done.wait(10.0)
+    th.join()
+    assert seen.get("busy", 0.0) >= 0.25  # 10 ms ticks
+    assert thread_cpu_s()[threading.get_native_id()][1] - main0 < 0.2  # the main thread waited
+
+
 def test_udp_drops_counts_what_the_kernel_dropped_on_this_processs_full_socket() -> None:
     """:func:`udp_drops` (read from ``/proc``) against the count it must equal: datagrams sent on loopback
     to a socket with a small receive buffer that is not read meanwhile, minus those it then reads, are the

@@ -199,6 +199,8 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
         "plant_sim_lag_steps": summary["plant"].get("sim_lag_steps"),
         "command_latency_at_plant_p99_us": float(plant.get("latency_us", {}).get("p99", 0.0)),
         "cpu_fraction": {k: float(v.get("cpu_fraction", 0.0)) for k, v in probes.items()},
+        # the node's own Python (main) beside the DDS library's threads (recv, dq.user, tev, ...)
+        "cpu_threads": {k: dict(v.get("cpu_threads", {})) for k, v in probes.items()},
         "topics": summary.get("topics"),
         "peak_rss_mb": {k: float(v.get("peak_rss_mb", 0.0)) for k, v in probes.items()},
         "sched_policy": {k: str(v.get("sched_policy")) for k, v in probes.items()},

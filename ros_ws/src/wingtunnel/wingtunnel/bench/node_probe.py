@@ -5,11 +5,13 @@ It runs the node exactly as :func:`wingtunnel.nodes.process.run_node` does (same
 collector freeze, SCHED_FIFO request) and, on exit, writes ``<probe_dir>/<name>.probe.json`` with what the
 node's own summary does not carry: the full distributions of the loop's period jitter and of the
 sample-to-command latency (p50/p99/max from the node's ring buffers), the CPU time the process used while
-the node ran (psutil), its peak resident set size (``VmHWM`` of ``/proc/self/status``) and its scheduling
-policy. In the controller it also times each laser callback against the sample's stamp (*transport delay*:
-plant publish -> controller callback done), which splits the sample-to-command latency into the transport and
-the wait for the next controller tick (the controller's timer is not phase-locked to the sensor sampling).
-The probe directory comes from the environment variable ``WINGTUNNEL_BENCH_PROBE_DIR``.
+the node ran (psutil) and how it splits between the node's own Python (the main thread) and the DDS
+library's threads (``cpu_threads``, from ``/proc/self/task``), its peak resident set size (``VmHWM`` of
+``/proc/self/status``) and its scheduling policy. In the controller it also times each laser callback
+against the sample's stamp (*transport delay*: plant publish -> controller callback done), which splits the
+sample-to-command latency into the transport and the wait for the next controller tick (the controller's
+timer is not phase-locked to the sensor sampling). The probe directory comes from the environment variable
+``WINGTUNNEL_BENCH_PROBE_DIR``.
 """
 
 from __future__ import annotations
@@ -23,8 +25,10 @@ from typing import Any
 
 import numpy as np
 
+from wingtunnel.nodes.realtime import thread_cpu_s
+
 __all__ = ["AFFINITY_ENV", "PARAMS_ENV", "PROBE_DIR_ENV", "PROFILE_ENV", "main", "peak_rss_mb",
-           "ring_stats_us", "tick_misses"]
+           "ring_stats_us", "thread_cpu_fractions", "tick_misses"]
 
 PROBE_DIR_ENV = "WINGTUNNEL_BENCH_PROBE_DIR"
 #: JSON ``{"<node>": {param: value}}``: parameter overrides for the probed nodes (bench experiments).
@@ -85,6 +89,19 @@ def _steady(obj: Any, snap: dict[str, int]) -> dict[str, Any]:
         "overruns": int(loop.overruns) - snap["overruns"],
         "window_complete": bool(loop.period_jitter.n - snap["jit_n"] <= loop.period_jitter._buf.shape[0]),
     }
+
+
+def thread_cpu_fractions(before: dict[int, tuple[str, float]], after: dict[int, tuple[str, float]],
+                         wall_s: float, main_tid: int) -> dict[str, float]:
+    """CPU [cores] of each thread name between two :func:`wingtunnel.nodes.realtime.thread_cpu_s` snapshots
+    over ``wall_s``: the main thread (the node's Python) as ``main``, threads of one name summed, a thread
+    started in between counted from 0 (one that ended in between is missing: the process total has it)."""
+    out: dict[str, float] = {}
+    for tid, (name, cpu1) in after.items():
+        key = "main" if tid == main_tid else name
+        cpu0 = before.get(tid, (name, 0.0))[1]
+        out[key] = out.get(key, 0.0) + max(0.0, cpu1 - cpu0) / max(wall_s, 1e-9)
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
 
 
 def _extras(obj: Any) -> dict[str, Any]:
@@ -231,7 +248,16 @@ def main(argv: list[str] | None = None) -> int:
         obj = original_setup(node, values)
         held["obj"] = obj
         held["cpu0"] = me.cpu_times()
+        held["threads0"] = thread_cpu_s()
         held["t0"] = time.monotonic()
+        close = getattr(obj, "close", None)
+        if close is not None:  # the threads' CPU before the backend shuts its DDS threads down
+
+            def closing() -> Any:
+                held["threads1"], held["threads_t1"] = thread_cpu_s(), time.monotonic()
+                return close()
+
+            obj.close = closing
         held["rss_after_setup_mb"] = me.memory_info().rss / 2**20
         return obj
 
@@ -252,6 +278,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         mod.setup = original_setup
         cpu1 = me.cpu_times()
+        if "threads1" not in held:
+            held["threads1"], held["threads_t1"] = thread_cpu_s(), time.monotonic()
         if prof is not None:
             prof.disable()
             probe_dir.mkdir(parents=True, exist_ok=True)
@@ -269,6 +297,8 @@ def main(argv: list[str] | None = None) -> int:
                     "cpu_system_s": cpu1.system - cpu0.system,
                     "run_wall_s": wall,
                     "cpu_fraction": busy / wall,
+                    "cpu_threads": thread_cpu_fractions(held["threads0"], held["threads1"],
+                                                        held["threads_t1"] - held["t0"], os.getpid()),
                     "setup_wall_s": held["t0"] - t_start,
                     "rss_after_setup_mb": held["rss_after_setup_mb"],
                 }

@@ -15,7 +15,7 @@ import time
 
 __all__ = ["RECEIVE_THREADS", "ReceiveThreads", "bridge_priority", "lock_current_memory", "make_realtime",
            "minimal_timer_slack", "raise_receive_threads", "receive_priority", "recorder_priority",
-           "thread_priorities"]
+           "thread_cpu_s", "thread_priorities"]
 
 _MCL_CURRENT = 1
 _PR_SET_TIMERSLACK = 29
@@ -122,10 +122,10 @@ class ReceiveThreads:
             self.done = True
 
 
-def thread_priorities(pid: int | str = "self") -> dict[str, tuple[int, int]]:
-    """``{thread name: (policy, rt_priority)}`` of process ``pid`` from ``/proc`` (policy 1 = SCHED_FIFO;
-    the last thread of a name wins)."""
-    out: dict[str, tuple[int, int]] = {}
+def _task_stats(pid: int | str) -> list[tuple[int, str, list[str]]]:
+    """``(tid, thread name, the stat fields after the name)`` of every thread of process ``pid`` (``/proc``;
+    empty where it cannot be read). ``fields[k]`` is stat field ``k + 3``."""
+    out: list[tuple[int, str, list[str]]] = []
     try:
         tasks = os.listdir(f"/proc/{pid}/task")
     except OSError:
@@ -136,10 +136,23 @@ def thread_priorities(pid: int | str = "self") -> dict[str, tuple[int, int]]:
                 stat = f.read()
         except OSError:
             continue
-        name = stat[stat.index("(") + 1:stat.rindex(")")]
-        fields = stat[stat.rindex(")") + 2:].split()
-        out[name] = (int(fields[38]), int(fields[37]))  # stat fields 41 (policy) and 40 (rt_priority)
+        out.append((int(t), stat[stat.index("(") + 1:stat.rindex(")")], stat[stat.rindex(")") + 2:].split()))
     return out
+
+
+def thread_priorities(pid: int | str = "self") -> dict[str, tuple[int, int]]:
+    """``{thread name: (policy, rt_priority)}`` of process ``pid`` from ``/proc`` (policy 1 = SCHED_FIFO;
+    the last thread of a name wins)."""
+    # stat fields 41 (policy) and 40 (rt_priority)
+    return {name: (int(f[38]), int(f[37])) for _, name, f in _task_stats(pid)}
+
+
+def thread_cpu_s(pid: int | str = "self") -> dict[int, tuple[str, float]]:
+    """``{tid: (thread name, CPU seconds so far)}`` of process ``pid``: user + system time of each thread
+    (stat fields 14 and 15), from ``/proc``. The main thread's tid is the pid. What separates a node's own
+    Python (its main thread) from the DDS library's threads (``recv``, ``dq.user``, ``tev``, ...)."""
+    tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+    return {tid: (name, (int(f[11]) + int(f[12])) / tick) for tid, name, f in _task_stats(pid)}
 
 
 def lock_current_memory() -> bool:
