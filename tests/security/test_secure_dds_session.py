@@ -82,6 +82,17 @@ def test_an_enrolled_process_cannot_write_what_its_permissions_do_not_grant(tmp_
     assert "refused: DDSException [DDS_RETCODE_NOT_ALLOWED_BY_SECURITY]" in r.stdout, r.stdout
 
 
+def _stopper_account(out: str, err: str) -> str:
+    """The session's stopper events and warnings, for a failure message."""
+    try:
+        summary = json.loads(out)
+        stopper = summary["nodes"]["stopper"]
+        text = f"\nstopper events: {stopper.get('events')}\ncause: {summary.get('stopper_cause')}"
+    except (ValueError, KeyError, TypeError):
+        text = f"\nsession stdout: {out[-1500:]}"
+    return text + f"\nsession stderr: {err[-1500:]}"
+
+
 def test_only_the_operator_enclave_deploys_a_secure_sessions_stopper(tmp_path: Path, domain_id: int) -> None:
     """``wingtunnel stopper deploy --secure KEYSTORE`` reaches a secure session's stopper from the operator
     enclave and deploys it; the same call without ``--secure`` (no enclave) does not even find the service
@@ -89,7 +100,10 @@ def test_only_the_operator_enclave_deploys_a_secure_sessions_stopper(tmp_path: P
     ks = create_session_keystore(tmp_path / "keystore")
     env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_SECURITY", "CYCLONEDDS_URI"))}
     ok, outsider, rc, out, err = operator_calls("dds", ks, domain_id, tmp_path, env)
-    assert ok.returncode == 0 and json.loads(ok.stdout)["success"], ok.stdout + ok.stderr
+    # on a refusal, what the session's stopper had done before the call (seen once in 9 fresh-clone runs:
+    # "state triggered", a trigger of its own before the operator's deploy)
+    assert ok.returncode == 0 and json.loads(ok.stdout)["success"], (
+        ok.stdout + ok.stderr + _stopper_account(out, err))
     assert outsider.returncode == 2, outsider.stdout + outsider.stderr
     assert "no /stopper/deploy service" in outsider.stderr and "Traceback" not in outsider.stderr
     assert rc == 130, err[-2000:]
