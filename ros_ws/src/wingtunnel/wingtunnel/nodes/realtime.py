@@ -61,18 +61,21 @@ def receive_priority(node_priority: int) -> int:
     return 0 if node_priority <= 0 else min(99, node_priority + 1)
 
 
-def _threads() -> list[tuple[int, str]]:
-    out: list[tuple[int, str]] = []
+def _task_stats(pid: int | str) -> list[tuple[int, str, list[str]]]:
+    """``(tid, thread name, the stat fields after the name)`` of every thread of process ``pid`` (``/proc``;
+    empty where it cannot be read). ``fields[k]`` is stat field ``k + 3``."""
+    out: list[tuple[int, str, list[str]]] = []
     try:
-        tasks = os.listdir("/proc/self/task")
-    except OSError:  # pragma: no cover - not Linux
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
         return out
     for t in tasks:
         try:
-            with open(f"/proc/self/task/{t}/comm", encoding="utf-8") as f:
-                out.append((int(t), f.read().strip()))
-        except (OSError, ValueError):  # the thread ended meanwhile
+            with open(f"/proc/{pid}/task/{t}/stat", encoding="utf-8") as f:
+                stat = f.read()
+        except OSError:
             continue
+        out.append((int(t), stat[stat.index("(") + 1:stat.rindex(")")], stat[stat.rindex(")") + 2:].split()))
     return out
 
 
@@ -82,7 +85,7 @@ def raise_receive_threads(priority: int, names: tuple[str, ...] = RECEIVE_THREAD
     done: set[str] = set()
     if priority <= 0 or not hasattr(os, "sched_setscheduler"):
         return done
-    for tid, name in _threads():
+    for tid, name, _ in _task_stats("self"):
         if name in names:
             try:
                 os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(int(min(priority, 99))))
@@ -120,24 +123,6 @@ class ReceiveThreads:
         receiving = "recv" in self.raised or "recvUC" in self.raised
         if (receiving and {"tev", "dq.user"} <= self.raised) or time.monotonic() > self._deadline:
             self.done = True
-
-
-def _task_stats(pid: int | str) -> list[tuple[int, str, list[str]]]:
-    """``(tid, thread name, the stat fields after the name)`` of every thread of process ``pid`` (``/proc``;
-    empty where it cannot be read). ``fields[k]`` is stat field ``k + 3``."""
-    out: list[tuple[int, str, list[str]]] = []
-    try:
-        tasks = os.listdir(f"/proc/{pid}/task")
-    except OSError:
-        return out
-    for t in tasks:
-        try:
-            with open(f"/proc/{pid}/task/{t}/stat", encoding="utf-8") as f:
-                stat = f.read()
-        except OSError:
-            continue
-        out.append((int(t), stat[stat.index("(") + 1:stat.rindex(")")], stat[stat.rindex(")") + 2:].split()))
-    return out
 
 
 def thread_priorities(pid: int | str = "self") -> dict[str, tuple[int, int]]:
