@@ -265,3 +265,32 @@ def test_foxglove_client_subscribes_again_when_the_server_refuses_a_fresh_channe
     assert client.error is None
     assert refused == [2] and client.resubscribed == 1
     assert client.stamps == {t: [k * 1_000_000 for k in range(5)] for t in topics.values()}
+
+
+def test_the_bench_sessions_run_the_default_sessions_controller(tmp_path: Path) -> None:
+    """The sessions the bench measures are the default session: the same configuration but for the saved
+    schedule file, and that schedule is the controller design a default session makes at start (``rho``
+    auto, each grid point choosing its own weight). Before, the bench designed with a fixed rho of 1e-4,
+    the design default before ``rho: auto`` became the session's."""
+    from wingtunnel.bench.common import AIRSPEED_M_S, Fixture
+    from wingtunnel.config.session import load_session, node_parameters
+    from wingtunnel.control.schedule import load_schedule
+
+    fx = Fixture(quick=True, workdir=tmp_path)
+    sched, path = fx.schedule(500.0)
+    cfg = fx.session_config("dds", 5.0, 500.0)
+    default = load_session(None, {"backend": "dds", "duration_s": 5.0,
+                                  "controller": {"schedule_airspeeds_m_s": [AIRSPEED_M_S]}})
+    assert cfg["controller"]["schedule_file"] == str(path)
+    cfg["controller"]["schedule_file"] = ""
+    cfg["bag"] = default["bag"]
+    assert cfg == default
+    assert default["controller"]["rho"] == "auto"
+    # the saved file is the node's own design of the default parameters: rho chosen per point and
+    # configuration (the header records the choices), the session's grid and actuators
+    saved = load_schedule(path)
+    assert "rho_auto" in saved.header and "rho_auto" in sched.header
+    params = node_parameters(default, fx.sensors)["controller"]
+    assert list(saved.airspeeds_m_s) == params["schedule_airspeeds_m_s"] == [AIRSPEED_M_S]
+    assert list(saved.actuators) == params["actuators"]
+    assert set(saved.header["configurations"]) == {"stowed", "deployed"}

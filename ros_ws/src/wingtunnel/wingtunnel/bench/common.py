@@ -7,7 +7,6 @@ import os
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -149,12 +148,22 @@ class Fixture:
         ss = self.model.state_space(AIRSPEED_M_S)
         return [n[len("laser_"):] for n in ss.output_names if n.startswith("laser_")]
 
-    @property
-    def grid_m_s(self) -> Sequence[float]:
-        """Schedule grid: one point in quick mode, five around the condition otherwise."""
+    def _session_overrides(self, backend: str, duration_s: float, rate_hz: float, *,
+                           bag_dir: Path | None = None, schedule_file: str = "") -> dict[str, Any]:
+        """The default session's file overrides of every bench session: the bench's model, actuators and
+        airspeed, the rate, the bag. Quick mode: a one-point design grid (the condition)."""
+        controller: dict[str, Any] = {"rate_hz": rate_hz, "schedule_file": schedule_file,
+                                      "actuators": list(self.actuators)}
         if self.quick:
-            return [AIRSPEED_M_S]
-        return [AIRSPEED_M_S + d for d in (-5.0, -2.5, 0.0, 2.5, 5.0)]
+            controller["schedule_airspeeds_m_s"] = [AIRSPEED_M_S]
+        return {
+            "backend": backend,
+            "duration_s": duration_s,
+            "model": self.model_name,
+            "airspeed": {"kind": "constant", "airspeed_m_s": AIRSPEED_M_S},
+            "controller": controller,
+            "bag": {"enabled": bag_dir is not None, "dir": "" if bag_dir is None else str(bag_dir)},
+        }
 
     def design_parameters(self, rate_hz: float) -> Any:
         from wingtunnel.config.session import load_session
@@ -169,18 +178,23 @@ class Fixture:
         )
 
     def schedule(self, rate_hz: float) -> tuple[Any, Path]:
-        """(GainSchedule, saved file) at ``rate_hz``; stowed and deployed (stowed only when quick)."""
+        """(GainSchedule, saved file) at ``rate_hz``: the default session's controller design, made by the
+        controller node's own code (:func:`wingtunnel.nodes.lqg_schedule.lqg_schedule`: the session's
+        design grid, ``rho`` auto, stowed and deployed), so the sessions measured run the controller a
+        default session runs."""
         hit = self._schedules.get(rate_hz)
         if hit is None:
-            from wingtunnel.control.schedule import build_schedule, save_schedule
+            from wingtunnel.config.session import load_session, node_parameters
+            from wingtunnel.nodes.lqg_schedule import lqg_schedule
 
             t0 = time.perf_counter()
-            confs = {"stowed": 0.0} if self.quick else None
-            sched = build_schedule(self.model, self.grid_m_s, self.design_parameters(rate_hz),
-                                   configurations=confs)
-            path = save_schedule(sched, self.workdir / f"schedule-{rate_hz:g}hz.npz")
-            log(f"gain schedule at {rate_hz:g} Hz: {len(self.grid_m_s)} airspeeds, "
-                f"{time.perf_counter() - t0:.1f} s")
+            path = self.workdir / f"schedule-{rate_hz:g}hz.npz"
+            cfg = load_session(None, self._session_overrides("dds", 1.0, rate_hz))
+            params = dict(node_parameters(cfg, self.sensors)["controller"])
+            params["schedule_save_path"] = str(path)
+            sched = lqg_schedule(params).schedule
+            log(f"gain schedule at {rate_hz:g} Hz: {len(params['schedule_airspeeds_m_s'])} airspeeds, "
+                f"rho {params['rho']}, {time.perf_counter() - t0:.1f} s")
             hit = self._schedules[rate_hz] = (sched, path)
         return hit
 
@@ -190,13 +204,5 @@ class Fixture:
         from wingtunnel.config.session import load_session
 
         _, path = self.schedule(rate_hz)
-        o: dict[str, Any] = {
-            "backend": backend,
-            "duration_s": duration_s,
-            "model": self.model_name,
-            "airspeed": {"kind": "constant", "airspeed_m_s": AIRSPEED_M_S},
-            "controller": {"rate_hz": rate_hz, "schedule_file": str(path),
-                           "actuators": list(self.actuators)},
-            "bag": {"enabled": bag_dir is not None, "dir": "" if bag_dir is None else str(bag_dir)},
-        }
-        return load_session(None, o)
+        return load_session(None, self._session_overrides(backend, duration_s, rate_hz, bag_dir=bag_dir,
+                                                          schedule_file=str(path)))
