@@ -51,7 +51,7 @@ def bench_controller_step(fx: Fixture, rate_hz: float = 1000.0, n: int = 20000) 
     new = np.ones(p, dtype=bool)
     # the node tick: fill the node's measurement as its laser callbacks would
     ctl._have[:] = True
-    ctl._stamp[:] = 0
+    ctl._stamps[:] = [0] * p
     # floor: the same matrices, bare
     mats = comp.matrices
     C = np.ascontiguousarray(mats["C"])

@@ -12,6 +12,12 @@ re-interpolated by the schedule when the measured airspeed or the stopper positi
 is kept), so the deployed schedule takes over as the mass travels; ``deploy_switches`` counts crossings of
 ``deployed_threshold``. Mode ``off`` publishes zero commands (so the plant and the safety node see a live
 controller).
+
+On a wall clock (``phase_offset_s`` > 0) the loop's deadlines are moved, once, to just after the late tail of
+the samples' arrival; from then on a period's command goes out as soon as every sensor's sample of the
+period's instant has arrived (``triggered_commands``), and the deadline computes it only for a period whose
+samples are late (``deadline_commands``): one command per period either way, sample-to-command latency is
+the arrival delay plus one step instead of the late tail for every sample.
 """
 
 from __future__ import annotations
@@ -93,6 +99,14 @@ PARAMETERS: tuple[Field, ...] = (
         "simulated time)",
     ),
     Field("phase_samples", int, 2000, ge=10, le=100_000, doc="laser arrivals the phase is measured over"),
+    Field(
+        "sample_trigger",
+        bool,
+        True,
+        doc="with phase_lock and phase_offset_s > 0 (a wall clock), once the phase is measured: a period's "
+        "command goes out as soon as every sensor's sample of its instant is in, and its deadline only "
+        "sends one (with the newest samples) when they are not",
+    ),
     Field("sample_timeout_s", float, 0.05, gt=0, le=60, doc="no laser sample this long: a sensor dropout"),
     *GATE_FIELDS,
 )
@@ -116,7 +130,7 @@ class ControllerNode:
         self.y = np.zeros(n_y)
         self._have = np.zeros(n_y, dtype=bool)
         self._new = np.zeros(n_y, dtype=bool)
-        self._stamp = np.zeros(n_y, dtype=np.int64)
+        self._stamps = [0] * n_y  # each sensor's newest sample stamp [ns]
         self._have_all = False
         self.rejects = np.zeros(n_y, dtype=np.int64)
         self.stale = np.zeros(n_y, dtype=np.int64)
@@ -167,6 +181,14 @@ class ControllerNode:
         self._phase_n = 0
         self._restart_stats = False
         self.phase_late_us = 0.0
+        # sample trigger (after the re-phase): period k's instant is grid0 + k period; its command goes out
+        # when every sensor's sample of that instant is in (_on_sample_set), or at its deadline otherwise
+        self._trigger = bool(params["sample_trigger"]) and rephase
+        self._grid0: int | None = None
+        self._lock_ns = 0
+        self._last_period = -1
+        self.triggered_commands = 0
+        self.deadline_commands = 0
         if not params["phase_lock"]:
             self.timer = node.create_timer(self._period_s, self._on_timer)
 
@@ -205,11 +227,15 @@ class ControllerNode:
         first = int(stamp + d99 + self.p["phase_offset_s"] * 1e9)
         self.timer = self.node.create_timer(self._period_s, self._on_timer, first_due_ns=first)
         self._restart_stats = True
+        if self._trigger:
+            self._grid0 = stamp
+            self._lock_ns = first - stamp
+            self._last_period = -1
 
     # -- inputs ---------------------------------------------------------------------------------------
     def _make_laser_cb(self, i: int) -> Any:
         received, rejects, y, stamp, have, new = (
-            self.received, self.rejects, self.y, self._stamp, self._have, self._new
+            self.received, self.rejects, self.y, self._stamps, self._have, self._new
         )
         isfinite = math.isfinite
         now_ns = self.node.now_ns
@@ -224,12 +250,14 @@ class ControllerNode:
                 return
             y[i] = r - 0.5 * (lo + hi)
             st = msg.header.stamp
-            stamp[i] = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+            s = stamp[i] = int(st.sec) * 1_000_000_000 + int(st.nanosec)
             have[i] = True
             new[i] = True
             now = self._last_rx_ns = now_ns()
             if self._phase_n < self._phase_max:
-                self._note_arrival(now, stamp[i])
+                self._note_arrival(now, s)
+            if self._grid0 is not None and min(stamp) >= s:  # (set by the re-phase, perhaps just now)
+                self._on_sample_set(s)
 
         return cb
 
@@ -277,7 +305,6 @@ class ControllerNode:
                     node.log("warn", f"no laser sample for {gap / 1e6:.0f} ms")
             else:
                 self._in_dropout = False
-        fresh = False
         have_all = self._have_all or bool(self._have.all())  # once complete, it stays complete
         self._have_all = have_all
         if (not self._started and have_all) or self._restart_stats:
@@ -291,19 +318,46 @@ class ControllerNode:
             self.loop.begin(now, late)
         if not have_all:
             self.no_sample_ticks += 1
-            u = self._zero.step(self.y)
-            stamp = now
+            self._command(now, self._zero.step(self.y), now, False)
         else:
-            new = self._new.tolist()  # p <= 8 flags: Python reads are cheaper than NumPy reductions
-            fresh = any(new)
-            if not all(new):
-                for i, v in enumerate(new):
-                    if not v:
-                        self.stale[i] += 1
-            self._update_schedule()
-            u = self.comp.step(self.y, self._new)  # sensors without a new sample this period: missing
-            self._new[:] = False
-            stamp = max(self._stamp.tolist())
+            if self._grid0 is not None:
+                # this tick's period: its deadline is grid0 + k period + the lock delay
+                due = now - (late or 0)
+                k = (due - self._lock_ns - self._grid0 + self.loop.period_ns // 2) // self.loop.period_ns
+                if k <= self._last_period:  # its command went out when its samples came in
+                    self.loop.end(node.now_ns())
+                    return
+                self._last_period = k
+                self.deadline_commands += 1
+            self._compensate(now)
+        self.loop.end(node.now_ns())
+
+    def _on_sample_set(self, stamp: int) -> None:
+        """Every sensor has a sample at ``stamp`` or later: if ``stamp`` is the instant of a period whose
+        command has not gone out, compute and send it now instead of at the period's deadline."""
+        period = self.loop.period_ns
+        k, r = divmod(stamp - self._grid0 + period // 4, period)  # type: ignore[operator]
+        if k <= self._last_period or r >= period // 2 or not self._started:
+            return  # not a period's instant (500 Hz: every other 1 kHz sample), or its command is out
+        self._last_period = k
+        self.triggered_commands += 1
+        self._compensate(self.node.now_ns())
+
+    def _compensate(self, now: int) -> None:
+        """One compensator step on the newest samples, published as the period's command."""
+        new = self._new.tolist()  # p <= 8 flags: Python reads are cheaper than NumPy reductions
+        fresh = any(new)
+        if not all(new):
+            for i, v in enumerate(new):
+                if not v:
+                    self.stale[i] += 1
+        self._update_schedule()
+        u = self.comp.step(self.y, self._new)  # sensors without a new sample this period: missing
+        self._new[:] = False
+        self._command(now, u, max(self._stamps), fresh)
+
+    def _command(self, now: int, u: Any, stamp: int, fresh: bool) -> None:
+        node = self.node
         self._pub_cmd.publish(mk.joint_state(stamp, self.actuator_names, u))
         self.commands += 1
         if fresh:  # sample-to-command latency, only for commands computed from a new sample
@@ -311,7 +365,6 @@ class ControllerNode:
         # with the first command, then every diagnostics period: a safety node learns the mode (off) at once
         if (self.commands - 1) % self._diag_every == 0:
             self.publish_diagnostics(now)
-        self.loop.end(node.now_ns())
 
     def summary(self) -> dict[str, Any]:
         out: dict[str, Any] = dict(self.loop.summary())
@@ -334,6 +387,8 @@ class ControllerNode:
                 "sample_dropouts": self.sample_dropouts,
                 "phase_spread_us": self.phase_late_us,
                 "arrival_delay_p99_us": self.arrival_delay_p99_us,
+                "triggered_commands": self.triggered_commands,
+                "deadline_commands": self.deadline_commands,
             }
         )
         for i, s in enumerate(self.sensor_names):
