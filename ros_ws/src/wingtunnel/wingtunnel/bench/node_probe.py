@@ -8,9 +8,10 @@ sample-to-command latency (p50/p99/max from the node's ring buffers), the CPU ti
 the node ran (psutil) and how it splits between the node's own Python (the main thread) and the DDS
 library's threads (``cpu_threads``, from ``/proc/self/task``), its peak resident set size (``VmHWM`` of
 ``/proc/self/status``) and its scheduling policy. In the controller it also times each laser callback
-against the sample's stamp (*transport delay*: plant publish -> controller callback done), which splits the
-sample-to-command latency into the transport and the wait for the next controller tick (the controller's
-timer is not phase-locked to the sensor sampling). The probe directory comes from the environment variable
+against the sample's stamp (*transport delay*: plant publish -> controller callback start), which splits the
+sample-to-command latency into the transport and the compute (``compute_us``: the compensator step and the
+publish, in the callback of the sample that completed its period's set or, for a late set, in the tick).
+The probe directory comes from the environment variable
 ``WINGTUNNEL_BENCH_PROBE_DIR``.
 """
 
@@ -84,6 +85,8 @@ def _steady(obj: Any, snap: dict[str, int]) -> dict[str, Any]:
         "period_jitter_us": ring_stats_us(ring_since(loop.period_jitter, snap["jit_n"])),
         "latency_us": ring_stats_us(ring_since(obj.latency, snap["lat_n"])),
         "exec_us": ring_stats_us(ring_since(loop.exec_ns, snap["exec_n"])),
+        **({"compute_us": ring_stats_us(ring_since(obj.compute, snap.get("cmp_n", 0)))}
+           if hasattr(obj, "compute") else {}),
         "ticks": int(loop.ticks) - snap["ticks"],
         "skipped_periods": int(loop.deadline_misses) - snap["skipped"],
         "overruns": int(loop.overruns) - snap["overruns"],
@@ -115,6 +118,9 @@ def _extras(obj: Any) -> dict[str, Any]:
         out["skipped_periods"] = int(loop.deadline_misses)
         out["overruns"] = int(loop.overruns)
         out["period_ns"] = int(loop.period_ns)
+    compute = getattr(obj, "compute", None)  # the controller's compensator step + publish
+    if compute is not None:
+        out["compute_us"] = ring_stats_us(compute.values())
     for attr in ("latency", "cmd_latency"):
         ring = getattr(obj, attr, None)
         if ring is not None:
@@ -140,9 +146,10 @@ def _instrument_controller() -> Any:
                 loop = self.loop
                 STEADY.update(loop_id=id(loop), ticks=int(loop.ticks), skipped=int(loop.deadline_misses),
                               overruns=int(loop.overruns), jit_n=loop.period_jitter.n,
-                              exec_n=loop.exec_ns.n, lat_n=self.latency.n)
+                              exec_n=loop.exec_ns.n, lat_n=self.latency.n, cmp_n=self.compute.n)
+            t = now()  # the callback's start: a sample that completes its period's set computes in it
             cb(msg)
-            add(now() - stamp(msg.header))
+            add(t - stamp(msg.header))
 
         return wrapped
 

@@ -162,6 +162,7 @@ class ControllerNode:
         period_ns = round(1e9 / params["rate_hz"])
         self.loop = LoopTimer(period_ns)
         self.latency = Ring()
+        self.compute = Ring()  # compensator step + publish [ns], from the tick's or the sample's callback
         self.commands = 0
         self.no_sample_ticks = 0
         self._started = False
@@ -312,6 +313,7 @@ class ControllerNode:
             # and again from the re-phased loop's first tick
             if self._restart_stats:  # latency too: the figures are the re-phased loop's (docs/runtime.md)
                 self.latency = Ring()
+                self.compute = Ring()
             self._started = True
             self._restart_stats = False
             self.loop = LoopTimer(self.loop.period_ns)
@@ -355,6 +357,7 @@ class ControllerNode:
         u = self.comp.step(self.y, self._new)  # sensors without a new sample this period: missing
         self._new[:] = False
         self._command(now, u, max(self._stamps), fresh)
+        self.compute.add(self.node.now_ns() - now)
 
     def _command(self, now: int, u: Any, stamp: int, fresh: bool) -> None:
         node = self.node
@@ -377,6 +380,7 @@ class ControllerNode:
                 "no_sample_ticks": self.no_sample_ticks,
                 "latency_p99_us": self.latency.percentile(99) / 1e3,
                 "latency_max_us": self.latency.max() / 1e3,
+                "compute_p99_us": self.compute.percentile(99) / 1e3,
                 "rejects": int(self.rejects.sum()),
                 "stale": int(self.stale.sum()),
                 "received": int(self.received.sum()),
