@@ -21,7 +21,8 @@ V_TEST = toy.flutter_speed(toy.make_model()) + 1.0
 OFFSET_S = 5e-4  # the deadline: half a 500 Hz period after the samples (a dds session's default is 100 us)
 
 
-def _run(sample_trigger: bool, *, fault: tuple[int, int] | None = None) -> tuple[dict[str, Any], list[int]]:
+def _run(sample_trigger: bool, *, fault: tuple[int, int] | None = None,
+         end_ns: int = 1_000_000_000) -> tuple[dict[str, Any], list[int]]:
     be = InprocBackend()
     params = node_parameters(toy_session(V_TEST, duration_s=1.0, stopper=False))
     params["controller"].update(phase_offset_s=OFFSET_S, phase_samples=100, sample_trigger=sample_trigger)
@@ -36,7 +37,7 @@ def _run(sample_trigger: bool, *, fault: tuple[int, int] | None = None) -> tuple
 
     be.create_node("probe").create_subscription("sensor_msgs/msg/JointState", "/wing/command", on_command)
     if fault is None:
-        be.spin(1_000_000_000)
+        be.spin(end_ns)
     else:  # tip_le -> NaN (rejected by the controller) from fault[0] to fault[1]
         laser = nodes["plant_sim"].sim.lasers[0]
         be.spin(fault[0])
@@ -62,6 +63,22 @@ def test_each_command_goes_out_when_its_samples_are_in_and_uses_the_same_samples
     assert late == [s for s in stamps_off if 200_000_000 < s < 1_000_000_000]
     assert len(late) == 399 and len(set(late)) == len(late)
     assert {b - a for a, b in itertools.pairwise(late)} == {2_000_000}
+
+
+def test_deadline_commands_after_the_plant_stopped_are_not_counted_as_late_samples() -> None:
+    # the plant's run is 1 s: from then on every period's command comes from its deadline, with no sample
+    s, _ = _run(True, end_ns=1_200_000_000)
+    assert s["triggered_commands"] == pytest.approx(450, abs=3)
+    assert s["deadline_commands"] <= 2  # the periods just after the last sample, not the 100 without any
+    assert s["commands"] >= 590  # the loop went on: 0.2 s more at 500 Hz
+
+
+def test_the_printed_summary_gives_the_share_of_commands_sent_on_their_samples() -> None:
+    from wingtunnel.cli.session import _trigger_text
+
+    assert _trigger_text({"commands_on_samples": 0, "commands_at_deadline": 0}) == ""  # simulated time
+    text = _trigger_text({"commands_on_samples": 997, "commands_at_deadline": 3})
+    assert text == ", 99.7 % of commands sent on their samples (3 at the deadline)"
 
 
 def test_a_period_whose_samples_are_missing_gets_its_command_at_its_deadline() -> None:

@@ -170,6 +170,15 @@ def _suppression_text(sup: dict[str, Any]) -> str:
     return text + "".join(f"\n    note: {n}" for n in sup.get("notes") or [])
 
 
+def _trigger_text(c: dict[str, Any]) -> str:
+    """On a wall clock: the share of commands that went out as their samples came in (the rest waited for
+    their period's deadline: a sample late or rejected); nothing on simulated time."""
+    on, late = int(c.get("commands_on_samples") or 0), int(c.get("commands_at_deadline") or 0)
+    if on + late == 0:
+        return ""
+    return f", {100.0 * on / (on + late):.1f} % of commands sent on their samples ({late} at the deadline)"
+
+
 def format_summary(s: dict[str, Any]) -> str:
     c = s["controller"]
     lines = [
@@ -180,7 +189,7 @@ def format_summary(s: dict[str, Any]) -> str:
         "  stopper: " + _stopper_text(s),
         f"  controller ({c['mode']}): {c['rate_hz']:.1f} Hz, {c['deadline_misses']} deadline misses, "
         f"jitter p99 {c['jitter_p99_us']:.0f} us, latency p99 {c['latency_p99_us']:.0f} us, "
-        f"{c['rejects']} rejected readings",
+        f"{c['rejects']} rejected readings" + _trigger_text(c),
         f"  bag: {s['bag']}",
     ]
     sup = s.get("suppression")

@@ -330,7 +330,8 @@ class ControllerNode:
                     self.loop.end(node.now_ns())
                     return
                 self._last_period = k
-                self.deadline_commands += 1
+                if now - (self._last_rx_ns or 0) <= 2 * self.loop.period_ns:
+                    self.deadline_commands += 1  # samples are still coming: this period's set was late
             self._compensate(now)
         self.loop.end(node.now_ns())
 

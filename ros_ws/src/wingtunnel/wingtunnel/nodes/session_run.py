@@ -159,6 +159,9 @@ def summarize(
             "latency_p99_us": float(controller.get("latency_p99_us", 0.0)),
             "rejects": int(controller.get("rejects", 0)),
             "sample_dropouts": int(controller.get("sample_dropouts", 0)),
+            # wall clock, after the re-phase: commands sent as their sample set came in / at the deadline
+            "commands_on_samples": int(controller.get("triggered_commands", 0)),
+            "commands_at_deadline": int(controller.get("deadline_commands", 0)),
         },
         "plant": {
             k: plant.get(k)
