@@ -129,7 +129,7 @@ def _extras(obj: Any) -> dict[str, Any]:
 
 
 def _instrument_controller() -> Any:
-    """Wrap the controller's laser callbacks: ring of (callback done - sample stamp) [ns]."""
+    """Wrap the controller's laser callbacks: ring of (callback start - sample stamp) [ns]."""
     from wingtunnel.nodes import controller as cmod
     from wingtunnel.nodes import messages as mk
     from wingtunnel.nodes.timing import Ring
