@@ -107,7 +107,7 @@ class RawBackend:
     def create_node(self, name: str, namespace: str = "/", parameters: Any = None) -> Any:
         node = self.inner.create_node(name, namespace, parameters)
 
-        def create_raw_subscription(typename: str, topic: str, cb: Any, qos: Any) -> Any:
+        def create_raw_subscription(typename: str, topic: str, cb: Any, qos: Any, wake: bool = True) -> Any:
             def deliver(msg: Any) -> None:
                 cb(bytes(JAZZY.serialize_cdr(msg, typename)), node.now_ns() - 1000)
             return node.create_subscription(typename, topic, deliver, qos)

@@ -44,6 +44,10 @@ def test_lqg_on_bounded_above_flutter_and_off_deploys(domain_id: int, wall_backe
     assert on["max_tip_displacement_m"] < 0.01
     c = on["controller"]
     assert c["rate_hz"] > 300.0 and c["latency_p99_us"] > 0.0  # a real loop with real (nonzero) latency
+    if wall_backend == "dds":  # the last laser of each set wakes the controller (nodes.models.waking_sensor):
+        # had it woken for another, the set would complete only at the deadline
+        sent = c["commands_on_samples"] + c["commands_at_deadline"]
+        assert sent > 500 and c["commands_on_samples"] > 0.9 * sent, c
     off = run_session(
         toy_session(
             V_FLUTTER + 1.0, controller=False, backend=wall_backend, duration_s=3.0,

@@ -30,6 +30,10 @@ def read_from_start(spec: TopicSpec, lazy_above_hz: float | None) -> bool:
     return lazy_above_hz is None or spec.rate_hz <= lazy_above_hz
 
 
+def _noop() -> None:
+    """The poll timer's callback: its wake-up dispatches the readers."""
+
+
 class LiveTap:
     """The subscribing node; :meth:`close` stops forwarding (the node itself ends with the backend).
 
@@ -39,9 +43,13 @@ class LiveTap:
     stopper and safety events, latched state) are read from the start."""
 
     def __init__(self, backend: Any, server: LiveServer, specs: Sequence[TopicSpec],
-                 node_name: str = "foxglove_bridge", lazy_above_hz: float | None = None) -> None:
+                 node_name: str = "foxglove_bridge", lazy_above_hz: float | None = None,
+                 poll_period_s: float | None = None) -> None:
         self.server = server
         self.node = backend.create_node(node_name)
+        # poll_period_s: the readers do not wake the process, a timer takes what arrived (recorder's idea)
+        self._wake = poll_period_s is None
+        self.poll_timer = None if poll_period_s is None else self.node.create_timer(poll_period_s, _noop)
         self.specs = list(specs)
         self.errors: dict[str, str] = {}
         self._closed = False
@@ -58,10 +66,11 @@ class LiveTap:
     def _subscribe(self, spec: TopicSpec) -> None:
         qos = lossless_qos(spec)
         if callable(self._raw):
-            self._subs[spec.name] = self._raw(spec.typename, spec.name, self._callback(spec, raw=True), qos)
+            self._subs[spec.name] = self._raw(spec.typename, spec.name, self._callback(spec, raw=True), qos,
+                                              wake=self._wake)
         else:
             self._subs[spec.name] = self.node.create_subscription(spec.typename, spec.name,
-                                                                  self._callback(spec), qos)
+                                                                  self._callback(spec), qos, wake=self._wake)
 
     def poll(self) -> list[str]:
         """Create the readers of the lazy topics a client has subscribed to since the last call; returns
@@ -103,8 +112,9 @@ class LiveTap:
 
 def attach(backend: Any, server: LiveServer, *, sensors: Iterable[str] = (),
            topics: Sequence[TopicSpec] | None = None, node_name: str = "foxglove_bridge",
-           lazy_above_hz: float | None = None) -> LiveTap:
+           lazy_above_hz: float | None = None, poll_period_s: float | None = None) -> LiveTap:
     """Subscribe ``topics`` (default: every session topic with laser ``sensors``) and feed ``server``;
-    topics faster than ``lazy_above_hz`` only once a client wants them (:class:`LiveTap`)."""
+    topics faster than ``lazy_above_hz`` only once a client wants them; with ``poll_period_s`` taken on a
+    timer of that period, not on arrival (:class:`LiveTap`)."""
     specs = list(topics) if topics is not None else all_topics(tuple(sensors))
-    return LiveTap(backend, server, specs, node_name, lazy_above_hz)
+    return LiveTap(backend, server, specs, node_name, lazy_above_hz, poll_period_s)

@@ -189,6 +189,12 @@ def all_topics(sensors: tuple[str, ...] | list[str]) -> list[TopicSpec]:
 LOSSLESS_DEPTH = 1000
 """Depth a keep-all reader announces (its history is keep-all; the depth is informational)."""
 
+LOSSLESS_POLL_PERIOD_S = 0.005
+"""How often a process of lossless readers only (the dds recorder, the live bridge) takes what arrived: its
+readers do not wake it per sample (``create_subscription(..., wake=False)``), a timer of this period does
+(~200 wake-ups a second instead of one per message, ~5k at 1 kHz). Their keep-all history holds what
+arrives in between; the receive (log) time is then the take, up to this much after the arrival."""
+
 
 def lossless_qos(spec: TopicSpec) -> QoS:
     """The QoS of a reader that must see every sample of ``spec`` (the bag recorder, the live bridge):

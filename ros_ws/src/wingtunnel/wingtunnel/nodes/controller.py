@@ -28,9 +28,11 @@ from typing import Any
 import numpy as np
 
 from wingtunnel.config.schema import Field
+from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.compensator import Compensator, Schedule, ZeroCompensator, load_schedule
+from wingtunnel.nodes.models import published_lasers, waking_sensor
 from wingtunnel.nodes.subscriber_gate import GATE_FIELDS, SubscriberGate
 from wingtunnel.nodes.timing import LoopTimer, Ring, timer_lateness_ns
 from wingtunnel.transport.port import Node
@@ -120,8 +122,6 @@ class ControllerNode:
         sched = self.schedule
         self.sensor_names = list(sched.sensor_names)
         if params["sensors"] and list(params["sensors"]) != self.sensor_names:
-            from wingtunnel.errors import ConfigError
-
             raise ConfigError(
                 f"{node.name}.sensors: the compensator uses {self.sensor_names}, got {params['sensors']}"
             )
@@ -145,13 +145,17 @@ class ControllerNode:
         self._sched_v = math.nan
         self._sched_p = math.nan
         self._update_schedule()
+        # the sample set's last laser wakes the node; the others are dispatched just before it (waking_sensor)
+        waking = waking_sensor(self.sensor_names, published_lasers(params))
         for i, sensor in enumerate(self.sensor_names):
             topic = tp.laser_topic(sensor)
             spec = tp.topic_spec(topic)
-            node.create_subscription(spec.typename, topic, self._make_laser_cb(i), spec.qos)
+            node.create_subscription(spec.typename, topic, self._make_laser_cb(i), spec.qos,
+                                     wake=waking in (None, sensor))
         for topic, cb in (("/tunnel/airspeed", self._on_airspeed), ("/stopper/state", self._on_stopper)):
             spec = tp.topic_spec(topic)
-            node.create_subscription(spec.typename, topic, cb, spec.qos)
+            # read at the next compensator step (a laser or the deadline wakes it): no wake-up of their own
+            node.create_subscription(spec.typename, topic, cb, spec.qos, wake=False)
         spec = tp.topic_spec("/wing/command")
         self._pub_cmd = node.create_publisher(spec.typename, "/wing/command", spec.qos)
         spec = tp.topic_spec("/diagnostics")

@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import importlib
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from wingtunnel.errors import ConfigError
 from wingtunnel.model.base import AeroelasticModel
 
-__all__ = ["laser_names", "load_node_model"]
+__all__ = ["laser_names", "load_node_model", "published_lasers", "waking_sensor"]
 
 
 _CACHE: dict[str, AeroelasticModel] = {}
@@ -72,3 +72,31 @@ def laser_names(model: str, overrides: Mapping[str, Any] | None = None) -> list[
     if not names:
         raise ConfigError(f"model: {model!r} has no laser_* outputs")
     return names
+
+
+def waking_sensor(used: Sequence[str], published: Sequence[str]) -> str | None:
+    """The sensor of ``used`` whose laser sample arrives last in each sample set, or ``None``.
+
+    The plant publishes one sample's lasers back to back in ``published`` order (:func:`published_lasers`);
+    from one participant to another DDS delivers them in that order. A node that acts on a complete set (the controller's sample trigger, the
+    stopper's supervisor step) needs to wake only for this one: the others are subscribed with
+    ``wake=False`` and dispatched just before it, in the same wake-up (a third of the wake-ups of four
+    lasers). Should the order differ, a set is completed by the node's next wake-up instead (its deadline or
+    watchdog tick, or the next sample), never lost. ``None`` (wake on every sensor) when a used sensor is
+    not in ``published`` or ``used`` has fewer than two.
+    """
+    if len(used) < 2 or any(u not in published for u in used):
+        return None
+    return max(used, key=list(published).index)
+
+
+def published_lasers(params: Mapping[str, Any]) -> list[str]:
+    """The plant's lasers in publishing order, as a node sees them: its ``sensors`` parameter (a session
+    hands every node the plant's list), else the model's lasers; ``[]`` for a model that has none."""
+    listed = list(params.get("sensors") or [])
+    if listed:
+        return listed
+    try:
+        return laser_names(params["model"], params.get("model_overrides"))
+    except ConfigError:
+        return []

@@ -331,7 +331,8 @@ class PlantSimNode:
             ("/tunnel/speed_request", self._on_speed),
         ):
             spec = tp.topic_spec(topic)
-            node.create_subscription(spec.typename, topic, cb, spec.qos)
+            # read at the next tick anyway (the integration holds the latest command): no wake-up of its own
+            node.create_subscription(spec.typename, topic, cb, spec.qos, wake=False)
         period_ns = params["sensor_period_ns"]
         sample_hz = 1e9 / period_ns
         self._dec: dict[str, int] = {}

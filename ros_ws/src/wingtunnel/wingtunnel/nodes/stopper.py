@@ -119,9 +119,11 @@ class StopperPorts:
         the deploy command and the speed request are never held)."""
         return self.gate.opened or self.gate.is_open(now)
 
-    def subscribe(self, topic: str, cb: Any) -> None:
+    def subscribe(self, topic: str, cb: Any, *, wake: bool = True) -> None:
+        """Subscribe ``cb``; ``wake=False`` for an input read at the next supervisor step (the port's
+        ``create_subscription``)."""
         spec = tp.topic_spec(topic)
-        self.node.create_subscription(spec.typename, topic, cb, spec.qos)
+        self.node.create_subscription(spec.typename, topic, cb, spec.qos, wake=wake)
 
     def start(self, on_trigger: Any, on_reset: Any) -> None:
         self.node.create_service("std_srvs/srv/Trigger", "/stopper/deploy", on_trigger)

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from wingtunnel.msgs import topics as tp
-from wingtunnel.nodes.models import laser_names, load_node_model
+from wingtunnel.nodes.models import laser_names, load_node_model, published_lasers, waking_sensor
 from wingtunnel.nodes.stopper import StopperPorts, effective_displacement
 from wingtunnel.nodes.timing import LoopTimer, timer_lateness_ns
 from wingtunnel.transport.port import Node
@@ -86,12 +86,17 @@ class SupervisorStopperNode:
         self._last_step_ns = -(1 << 62)
 
         self.ports = StopperPorts(node, params)
+        # the set's last laser wakes the node; the others are dispatched just before it (waking_sensor)
+        waking = waking_sensor(self.sensors, published_lasers(params))
         for sensor in self.sensors:
-            self.ports.subscribe(tp.laser_topic(sensor), self._make_laser_cb(sensor))
-        self.ports.subscribe("/tunnel/airspeed", self._on_airspeed)
-        self.ports.subscribe("/wing/command", self._on_command)
-        self.ports.subscribe("/diagnostics", self._on_diagnostics)
-        self.ports.subscribe("/stopper/state", self._on_stopper_state)
+            self.ports.subscribe(tp.laser_topic(sensor), self._make_laser_cb(sensor),
+                                 wake=waking in (None, sensor))
+        # the other inputs go into the next step (a laser set or the watchdog tick wakes the node, at least
+        # every tick_period_s): they do not wake it themselves (a command arrival is noted up to a tick late)
+        self.ports.subscribe("/tunnel/airspeed", self._on_airspeed, wake=False)
+        self.ports.subscribe("/wing/command", self._on_command, wake=False)
+        self.ports.subscribe("/diagnostics", self._on_diagnostics, wake=False)
+        self.ports.subscribe("/stopper/state", self._on_stopper_state, wake=False)
         self._deployed = False
         self._speed_sent = False
         self.run_over = False

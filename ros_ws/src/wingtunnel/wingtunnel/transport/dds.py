@@ -354,27 +354,30 @@ class DdsNode:
         return pub
 
     def create_subscription(self, typename: str, topic: str, callback: Callable[[Any], None],
-                            qos: QoS = RELIABLE_QOS) -> DdsSubscription:
+                            qos: QoS = RELIABLE_QOS, *, wake: bool = True) -> DdsSubscription:
+        """``wake=False``: the reader is not on the WaitSet; its samples are dispatched at every wake of the
+        loop (a timer, another reader), first (:meth:`DdsBackend._wait`)."""
         full = self._resolve(topic)
         reader = self._backend._reader(dds_topic(full), typename, qos)
         sub = DdsSubscription(reader, full, typename, callback)
         self.subscriptions.append(sub)
-        self._backend._add_subscription(sub)
+        self._backend._add_subscription(sub, wake)
         self._entities.readers.append(reader.guid.bytes)
         self._backend._publish_discovery()
         return sub
 
     def create_raw_subscription(self, typename: str, topic: str, callback: Callable[[bytes, int], None],
-                                qos: QoS = RELIABLE_QOS) -> DataReader:
+                                qos: QoS = RELIABLE_QOS, *, wake: bool = True) -> DataReader:
         """Subscribe without decoding: ``callback(cdr_bytes, source_timestamp_ns)`` per sample (the bag
-        recorder writes the bytes as they came; rclpy's ``raw=True`` subscriptions are the same idea)."""
+        recorder writes the bytes as they came; rclpy's ``raw=True`` subscriptions are the same idea);
+        ``wake`` as in :meth:`create_subscription`."""
         full = self._resolve(topic)
         reader = self._backend._reader(dds_topic(full), typename, qos)
 
         def handler(data: bytes, info: Any) -> None:
             callback(data, info.source_timestamp)
 
-        self._backend._add_raw_reader(reader, handler)
+        self._backend._add_raw_reader(reader, handler, wake)
         self._entities.readers.append(reader.guid.bytes)
         self._backend._publish_discovery()
         return reader
@@ -457,6 +460,7 @@ class DdsBackend:
         self._waitset = WaitSet(self.participant)
         self._guard = GuardCondition(self.participant)
         self._drains: dict[int, Callable[[], int]] = {}
+        self._deferred: list[Callable[[], int]] = []  # drains of the readers not on the WaitSet (wake=False)
         self._xs = (ctypes.c_void_p * 64)()
         self._ws_wait = self._waitset._waitset_wait
         self._ws_ref = self._waitset._ref
@@ -536,7 +540,7 @@ class DdsBackend:
 
         return drain
 
-    def _add_subscription(self, sub: DdsSubscription) -> None:
+    def _add_subscription(self, sub: DdsSubscription, wake: bool = True) -> None:
         self._subs.append(sub)
         decode, callback = sub.decode, sub.callback
 
@@ -545,13 +549,22 @@ class DdsBackend:
             sub.last_source_timestamp_ns = info.source_timestamp
             callback(decode(data))
 
-        self._attach(sub.condition, self._drainer(sub._ref, deliver))
+        drain = self._drainer(sub._ref, deliver)
+        if wake:
+            self._attach(sub.condition, drain)
+        else:
+            self._deferred.append(drain)
 
-    def _add_raw_reader(self, reader: DataReader, handler: Callable[[bytes, Any], None]) -> None:
-        cond = ReadCondition(reader, _ANY)
+    def _add_raw_reader(self, reader: DataReader, handler: Callable[[bytes, Any], None],
+                        wake: bool = True) -> None:
         self._raw_readers.append((reader, handler))
+        drain = self._drainer(reader._ref, handler)
+        if not wake:
+            self._deferred.append(drain)
+            return
+        cond = ReadCondition(reader, _ANY)
         reader._wingtunnel_condition = cond  # type: ignore[attr-defined]  # keep alive
-        self._attach(cond, self._drainer(reader._ref, handler))
+        self._attach(cond, drain)
 
     def _clear_guard(self) -> int:
         self._guard.set(False)
@@ -625,13 +638,16 @@ class DdsBackend:
         return sorted(out)
 
     def _wait(self, timeout_ns: int) -> int:
-        """Wait up to ``timeout_ns`` on the WaitSet; then drain only the readers whose condition triggered
-        (one C call instead of a take on every reader); returns the samples dispatched."""
+        """Wait up to ``timeout_ns`` on the WaitSet; then drain the readers not on it (``wake=False``: what
+        they hold arrived before this wake, so it goes first) and the readers whose condition triggered (one
+        C call instead of a take on every reader); returns the samples dispatched."""
         xs = self._xs
         k = self._ws_wait(self._ws_ref, xs, len(xs), timeout_ns)
-        if k <= 0:
-            return 0
         n = 0
+        for deferred in self._deferred:
+            n += deferred()
+        if k <= 0:
+            return n
         drains = self._drains
         for j in range(min(k, len(xs))):
             drain = drains.get(xs[j] or 0)
@@ -713,6 +729,7 @@ class DdsBackend:
                 pass
             self._subs.clear()
             self._raw_readers.clear()
+            self._deferred.clear()
             self._heap.clear()
             self._topics.clear()
             part = getattr(self, "participant", None)

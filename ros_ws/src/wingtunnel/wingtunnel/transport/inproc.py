@@ -194,7 +194,8 @@ class InprocNode:
         return InprocPublisher(self._backend, t, qos)
 
     def create_subscription(self, typename: str, topic: str, callback: Callable[[Any], None],
-                            qos: QoS = RELIABLE_QOS) -> InprocSubscription:
+                            qos: QoS = RELIABLE_QOS, *, wake: bool = True) -> InprocSubscription:
+        # wake: ignored, every sample is delivered at its publishing instant (lockstep)
         backend = self._backend
         t = backend._topic(self._resolve(topic), typename)
         sub = InprocSubscription(t, callback)

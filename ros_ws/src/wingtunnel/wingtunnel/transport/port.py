@@ -87,7 +87,12 @@ class Node(Protocol):
     def create_publisher(self, typename: str, topic: str, qos: QoS = RELIABLE_QOS) -> Publisher: ...
 
     def create_subscription(self, typename: str, topic: str, callback: Callable[[Any], None],
-                            qos: QoS = RELIABLE_QOS) -> Subscription: ...
+                            qos: QoS = RELIABLE_QOS, *, wake: bool = True) -> Subscription:
+        """Subscribe ``callback(msg)`` to ``topic``. ``wake=False``: an input the node only reads at its own
+        timer or at another subscription's callback (a plant's command, read at its tick). Its samples do not
+        wake the process: they are dispatched when it wakes anyway, before the timers and subscriptions that
+        run then. A backend may ignore it (rclpy and inproc do: every sample is dispatched on arrival)."""
+        ...
 
     def create_timer(self, period_s: float, callback: Callable[[], None], *,
                      first_due_ns: int | None = None) -> Timer:

@@ -261,7 +261,8 @@ class RclpyNode:
         return RclpyPublisher(pub, pub.topic_name, typename)
 
     def create_subscription(self, typename: str, topic: str, callback: Callable[[Any], None],
-                            qos: QoS = RELIABLE_QOS) -> RclpySubscription:
+                            qos: QoS = RELIABLE_QOS, *, wake: bool = True) -> RclpySubscription:
+        # wake: ignored (rcl's wait set holds every subscription: each sample is dispatched on arrival)
         from wingtunnel.msgs.cdr import decoder
 
         holder = RclpySubscription(topic, typename)
@@ -278,9 +279,9 @@ class RclpyNode:
         return holder
 
     def create_raw_subscription(self, typename: str, topic: str, callback: Callable[[bytes, int], None],
-                                qos: QoS = RELIABLE_QOS) -> RclpySubscription:
+                                qos: QoS = RELIABLE_QOS, *, wake: bool = True) -> RclpySubscription:
         """Subscribe without decoding: ``callback(cdr_bytes, source_timestamp_ns)`` per sample, the bytes as
-        rmw delivered them (the bag recorder writes them as they came, as rosbag2 does)."""
+        rmw delivered them (the bag recorder writes them as they came, as rosbag2 does). ``wake``: ignored."""
         holder = RclpySubscription(topic, typename)
 
         def _take(taken: tuple[bytes, dict[str, int]]) -> None:  # (message, message_info) of a raw take
