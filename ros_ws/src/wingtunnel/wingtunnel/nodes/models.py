@@ -78,12 +78,12 @@ def waking_sensor(used: Sequence[str], published: Sequence[str]) -> str | None:
     """The sensor of ``used`` whose laser sample arrives last in each sample set, or ``None``.
 
     The plant publishes one sample's lasers back to back in ``published`` order (:func:`published_lasers`);
-    from one participant to another DDS delivers them in that order. A node that acts on a complete set (the controller's sample trigger, the
-    stopper's supervisor step) needs to wake only for this one: the others are subscribed with
-    ``wake=False`` and dispatched just before it, in the same wake-up (a third of the wake-ups of four
-    lasers). Should the order differ, a set is completed by the node's next wake-up instead (its deadline or
-    watchdog tick, or the next sample), never lost. ``None`` (wake on every sensor) when a used sensor is
-    not in ``published`` or ``used`` has fewer than two.
+    from one participant to another DDS delivers them in that order. A node that acts on a complete set
+    (the controller's sample trigger, the stopper's supervisor step) needs to wake only for this one: the
+    others are subscribed with ``wake=False`` and dispatched just before it, in the same wake-up. Should the
+    order differ, a set is completed by the node's next wake-up instead (its deadline or watchdog tick, or
+    the next sample), never lost. ``None`` (wake on every sensor) when a used sensor is not in
+    ``published`` or ``used`` has fewer than two.
     """
     if len(used) < 2 or any(u not in published for u in used):
         return None
