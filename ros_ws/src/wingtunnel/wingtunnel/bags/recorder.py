@@ -32,13 +32,7 @@ from typing import Any
 
 from wingtunnel.bags.writer import BagWriter, _encoder
 from wingtunnel.msgs.cdr import header_stamp_ns
-from wingtunnel.msgs.topics import (
-    LOSSLESS_DEPTH,
-    LOSSLESS_POLL_PERIOD_S,
-    TopicSpec,
-    all_topics,
-    lossless_qos,
-)
+from wingtunnel.msgs.topics import LOSSLESS_DEPTH, TopicSpec, all_topics, lossless_qos
 from wingtunnel.msgs.typestore import TYPESTORE
 from wingtunnel.nodes.timing import CpuMeter
 from wingtunnel.transport.port import Backend
@@ -112,10 +106,6 @@ def format_counts(rows: Sequence[TopicCount]) -> str:
     return "\n".join(lines)
 
 
-def _take_what_arrived() -> None:
-    """The poll timer's callback: nothing to do, its wake-up dispatches the readers (``wake=False``)."""
-
-
 class _StampTrack:
     __slots__ = ("first", "last", "n")
 
@@ -140,9 +130,6 @@ class BagRecorder:
         Laser sensor names (``/wing/laser/<sensor>``) when ``topics`` is not given.
     custom_data
         Extra ``custom_data`` for ``metadata.yaml``.
-    poll_period_s
-        Take what arrived every this many seconds instead of on every sample (the readers do not wake the
-        process: :data:`~wingtunnel.msgs.topics.LOSSLESS_POLL_PERIOD_S`); ``None``: on arrival.
     writer_options
         Passed to :class:`~wingtunnel.bags.writer.BagWriter` (compression, chunk_size_bytes,
         chunk_interval_s).
@@ -150,8 +137,7 @@ class BagRecorder:
 
     def __init__(self, backend: Backend, bag_dir: Path | str, topics: Sequence[TopicSpec] | None = None, *,
                  sensors: Iterable[str] = (), node_name: str = "bag_recorder",
-                 custom_data: Mapping[str, str] | None = None, poll_period_s: float | None = None,
-                 **writer_options: Any) -> None:
+                 custom_data: Mapping[str, str] | None = None, **writer_options: Any) -> None:
         specs = list(topics) if topics is not None else all_topics(tuple(sensors))
         self.writer = BagWriter(bag_dir, custom_data=custom_data, **writer_options)
         self.node = backend.create_node(node_name)
@@ -170,16 +156,12 @@ class BagRecorder:
             holder: list[Any] = []
             qos = lossless_qos(spec)
             raw = getattr(self.node, "create_raw_subscription", None)
-            wake = poll_period_s is None
             if callable(raw):  # dds: CDR bytes straight into the bag, no decode/encode
-                raw(spec.typename, spec.name, self._raw_callback(spec), qos, wake=wake)
+                raw(spec.typename, spec.name, self._raw_callback(spec), qos)
                 self.raw = True
                 continue
-            sub = self.node.create_subscription(spec.typename, spec.name, self._callback(spec, holder), qos,
-                                                wake=wake)
+            sub = self.node.create_subscription(spec.typename, spec.name, self._callback(spec, holder), qos)
             holder.append(sub)
-        self.poll_timer = (None if poll_period_s is None
-                           else self.node.create_timer(poll_period_s, _take_what_arrived))
 
     def _callback(self, spec: TopicSpec, holder: list[Any]) -> Any:
         topic, typename = spec.name, spec.typename
@@ -310,9 +292,7 @@ def record_main(args: Any) -> int:
         except (OSError, ValueError) as exc:
             raise ConfigError(f"--node-params {node}: cannot read {path!r} ({exc})") from None
     backend = create_backend(args.backend, **options)
-    # dds: the readers are taken every few ms, not one wake-up per message (rclpy dispatches on arrival)
-    poll = LOSSLESS_POLL_PERIOD_S if args.backend == "dds" else None
-    recorder = BagRecorder(backend, args.bag, specs, poll_period_s=poll)
+    recorder = BagRecorder(backend, args.bag, specs)
     receive = ReceiveThreads(int(getattr(args, "receive_priority", 0) or 0))
     for node, params in node_params.items():
         recorder.set_node_parameters(node, params)

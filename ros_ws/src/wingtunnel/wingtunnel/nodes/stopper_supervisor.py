@@ -86,17 +86,20 @@ class SupervisorStopperNode:
         self._last_step_ns = -(1 << 62)
 
         self.ports = StopperPorts(node, params)
+        # the other inputs go into the next step (a laser set or the watchdog tick wakes the node, at least
+        # every tick_period_s): they do not wake it themselves (a command arrival is noted up to a tick late).
+        # Subscribed before the lasers: a wake-up dispatches its deferred readers in subscription order, so a
+        # controller status (which steps the supervisor at once) comes before the lasers of that wake-up,
+        # never between two lasers of one set (that split every set from then on: test_stopper_wake_order)
+        self.ports.subscribe("/tunnel/airspeed", self._on_airspeed, wake=False)
+        self.ports.subscribe("/wing/command", self._on_command, wake=False)
+        self.ports.subscribe("/diagnostics", self._on_diagnostics, wake=False)
+        self.ports.subscribe("/stopper/state", self._on_stopper_state, wake=False)
         # the set's last laser wakes the node; the others are dispatched just before it (waking_sensor)
         waking = waking_sensor(self.sensors, published_lasers(params))
         for sensor in self.sensors:
             self.ports.subscribe(tp.laser_topic(sensor), self._make_laser_cb(sensor),
                                  wake=waking in (None, sensor))
-        # the other inputs go into the next step (a laser set or the watchdog tick wakes the node, at least
-        # every tick_period_s): they do not wake it themselves (a command arrival is noted up to a tick late)
-        self.ports.subscribe("/tunnel/airspeed", self._on_airspeed, wake=False)
-        self.ports.subscribe("/wing/command", self._on_command, wake=False)
-        self.ports.subscribe("/diagnostics", self._on_diagnostics, wake=False)
-        self.ports.subscribe("/stopper/state", self._on_stopper_state, wake=False)
         self._deployed = False
         self._speed_sent = False
         self.run_over = False

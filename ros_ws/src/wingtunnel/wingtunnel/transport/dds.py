@@ -638,9 +638,10 @@ class DdsBackend:
         return sorted(out)
 
     def _wait(self, timeout_ns: int) -> int:
-        """Wait up to ``timeout_ns`` on the WaitSet; then drain the readers not on it (``wake=False``: what
-        they hold arrived before this wake, so it goes first) and the readers whose condition triggered (one
-        C call instead of a take on every reader); returns the samples dispatched."""
+        """Wait up to ``timeout_ns`` on the WaitSet; then drain the readers not on it (``wake=False``, in the
+        order they were created: what they hold arrived before this wake, so it goes first) and the readers
+        whose condition triggered (one C call instead of a take on every reader); returns the samples
+        dispatched."""
         xs = self._xs
         k = self._ws_wait(self._ws_ref, xs, len(xs), timeout_ns)
         n = 0
