@@ -22,7 +22,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from test_live_server import RANGE, SUBPROTOCOLS, Client
 
-from wingtunnel.nodes.realtime import bridge_priority, receive_priority, recorder_priority
+from wingtunnel.nodes.realtime import bridge_priority, recorder_priority
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
@@ -79,11 +79,16 @@ def test_foxglove_client_of_a_wall_clock_session_gets_every_tip_sample(tmp_path:
     # and the recorder, set by itself before its threads start (not from outside after its start)
     assert summary["recorder"]["realtime"] == (
         "none" if node_rt == "none" else f"fifo:{recorder_priority(int(node_rt.split(':')[1]))}")
-    # both lossless subscribers' DDS receive threads above the nodes: a busy machine delays their Python,
-    # their sockets do not overflow
-    want = "none" if node_rt == "none" else f"fifo:{receive_priority(int(node_rt.split(':')[1]))}"
-    assert summary["recorder"]["receive_realtime"] == want
-    assert summary["foxglove"]["receive_realtime"] == want
+    # the recorder's DDS receive threads one above the nodes (a busy machine delays its Python, its socket
+    # does not overflow); the bridge's at the nodes' own priority: above the bridge's Python, but they do
+    # not preempt a node (one above, beside the recorder's, the plant missed ~10x the deadlines)
+    if node_rt == "none":
+        assert summary["recorder"]["receive_realtime"] == summary["foxglove"]["receive_realtime"] == "none"
+    else:
+        prio = int(node_rt.split(":")[1])
+        assert summary["recorder"]["receive_realtime"] == f"fifo:{prio + 1}"
+        assert summary["foxglove"]["receive_realtime"] == f"fifo:{prio}"
+        assert int(summary["foxglove"]["realtime"].split(":")[1]) < prio
     # the bridge read the lasers the client wanted and not the others (a high-rate topic is read only
     # once a client subscribes to it), and the airspeed (its time source) all along
     read = set(summary["foxglove"]["read"])

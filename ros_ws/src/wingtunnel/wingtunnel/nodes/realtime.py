@@ -13,7 +13,8 @@ import ctypes.util
 import os
 import time
 
-__all__ = ["RECEIVE_THREADS", "ReceiveThreads", "bridge_priority", "lock_current_memory", "make_realtime",
+__all__ = ["RECEIVE_THREADS", "ReceiveThreads", "bridge_priority", "bridge_receive_priority",
+           "lock_current_memory", "make_realtime",
            "minimal_timer_slack", "raise_receive_threads", "receive_priority", "recorder_priority",
            "thread_cpu_s", "thread_priorities"]
 
@@ -51,14 +52,26 @@ receive thread(s), the user-data delivery queue and the timed-event thread (ACKN
 
 
 def receive_priority(node_priority: int) -> int:
-    """A lossless subscriber's DDS receive threads (the recorder's, the live bridge's): one above the
-    nodes, so that they keep draining the socket while the subscriber's own Python, below the nodes, waits.
+    """The recorder's DDS receive threads: one above the nodes, so that they keep draining the socket while
+    the recorder's own Python, below the nodes, waits (the live bridge's: :func:`bridge_receive_priority`).
 
     Measured (twelfth session, docs/benchmarks.md): with the recorder's threads all at its priority, two
     busy processes between it and the nodes starved it for 1 s at a time; its socket overflowed (18695
     drops) and thousands of samples were lost, which the publishers' keep-last-10 history cannot repair.
     The receive threads use ~0.07 core, so running them above the nodes costs the nodes little."""
     return 0 if node_priority <= 0 else min(99, node_priority + 1)
+
+
+def bridge_receive_priority(node_priority: int) -> int:
+    """The live bridge's DDS receive threads: at the nodes' own priority, not above it as the recorder's.
+
+    Above everything below the nodes (the bridge's own Python, ordinary processes), so its socket is drained
+    while the bridge waits, but they do not preempt a node: a viewer is not the record. Measured (seventeenth
+    session, docs/benchmarks.md, 500 Hz with a client on the tip lasers): with the bridge's receive threads
+    one above the nodes, beside the recorder's, the plant missed 735 and 931 deadlines in 15 s and the
+    latency p99 was 2.2-2.3 ms; at the nodes' priority 58 and 77 misses, 0.97-1.0 ms, the client missing
+    no sample in either."""
+    return 0 if node_priority <= 0 else min(99, node_priority)
 
 
 def _task_stats(pid: int | str) -> list[tuple[int, str, list[str]]]:

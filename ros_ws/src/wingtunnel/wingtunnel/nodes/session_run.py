@@ -29,7 +29,12 @@ from wingtunnel.config.session import node_parameters
 from wingtunnel.errors import ConfigError
 from wingtunnel.nodes.lifeline import PARENT_ENV, signals_as_interrupt, signals_handled
 from wingtunnel.nodes.models import laser_names
-from wingtunnel.nodes.realtime import bridge_priority, receive_priority, recorder_priority
+from wingtunnel.nodes.realtime import (
+    bridge_priority,
+    bridge_receive_priority,
+    receive_priority,
+    recorder_priority,
+)
 
 __all__ = [
     "detection_latency_s",
@@ -529,7 +534,7 @@ def _run_processes(
                     "--realtime-priority",
                     str(bridge_priority(rt_prio)),
                     "--receive-priority",
-                    str(receive_priority(rt_prio)),
+                    str(bridge_receive_priority(rt_prio)),
                 ]
                 bridge = subprocess.Popen(
                     cmd, env=env_of("live", backend, tmpd), stdout=subprocess.PIPE,
