@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import toy
 from rosbags.highlevel import AnyReader
@@ -97,3 +98,17 @@ def test_bag_of_a_wall_clock_session_reads_replays_and_reports(session_bag: tupl
     res = _wingtunnel("report", str(bag), "--out", str(out), "--no-model-modes", "--json")
     assert res.returncode == 0, res.stderr[-2000:]
     assert (out / "report.png").stat().st_size > 10_000 and (out / "report.html").is_file()
+    # the report's time series are on the bag's log times (the recorder's receive times): their sample rate
+    # is the lasers' own, from the header stamps rosbags read (a recorder taking its samples in 5 ms
+    # batches made the median log-time step ~100x too short, and the PSD's frequency axis with it)
+    from wingtunnel.report.data import load_session
+    from wingtunnel.report.figure import tip_psd
+
+    stamps = np.array(sorted(st for st, _ in laser_lag))
+    laser_hz = 1.0 / float(np.median(np.diff(np.unique(stamps))))
+    data = load_session(bag, resolve_model=False)
+    for sensor, series in data.laser_displacement_m.items():
+        report_hz = 1.0 / float(np.median(np.diff(series.t_s)))
+        assert abs(report_hz / laser_hz - 1.0) < 0.05, (sensor, report_hz, laser_hz)
+        psd = tip_psd(data, sensor)
+        assert psd is not None and abs(psd[0][-1] / (laser_hz / 2) - 1.0) < 0.05, (sensor, psd and psd[0][-1])
