@@ -20,7 +20,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from bag_counts import bag_counts
+from bag_counts import bag_counts, stamp_gaps
 
 from wingtunnel.nodes.realtime import bridge_priority
 
@@ -64,7 +64,13 @@ def run_with_outsiders(backend: str, keystore: Path, secure: bool, domain_id: in
     for topic, n in published.items():
         if n:
             got = counts.get(topic, 0)
-            assert (got == n) if secure else (got >= n), (topic, got, n)
+            # a loss says where it was: the recorder's socket drops (an overflow mid-run) or none (at the
+            # start or the end; one CI run of 5 lost 1 of 8102 tip_le samples, not reproduced in 24 runs)
+            if (got != n) if secure else (got < n):
+                rec = summary.get("recorder", {})
+                where = stamp_gaps(bag, topic) if topic.startswith("/wing/laser/") else {}
+                raise AssertionError((topic, got, n, where, {
+                    k: rec.get(k) for k in ("socket_drops", "cpu_fraction", "receive_realtime")}))
     outside_counts, outside_names = bag_counts(outside)
     if secure:
         # the intruder's commands (a joint the plant does not know: each would be rejected) never arrived;
