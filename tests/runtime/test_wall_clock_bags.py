@@ -104,8 +104,7 @@ def test_bag_of_a_wall_clock_session_reads_replays_and_reports(session_bag: tupl
     from wingtunnel.report.data import load_session
     from wingtunnel.report.figure import tip_psd
 
-    stamps = np.array(sorted(st for st, _ in laser_lag))
-    laser_hz = 1.0 / float(np.median(np.diff(np.unique(stamps))))
+    laser_hz = 1.0 / float(np.median(np.diff(np.unique([st for st, _ in laser_lag]))))
     data = load_session(bag, resolve_model=False)
     for sensor, series in data.laser_displacement_m.items():
         report_hz = 1.0 / float(np.median(np.diff(series.t_s)))

@@ -21,8 +21,7 @@ from typing import Any
 
 from wingtunnel.errors import WingtunnelError
 from wingtunnel.live.server import DEFAULT_HOST, DEFAULT_PORT, LiveServer
-from wingtunnel.live.tap import BRIDGE_LAZY_ABOVE_HZ, attach
-from wingtunnel.msgs.topics import LOSSLESS_POLL_PERIOD_S
+from wingtunnel.live.tap import BRIDGE_LAZY_ABOVE_HZ, BRIDGE_POLL_PERIOD_S, attach
 from wingtunnel.nodes.timing import CpuMeter
 
 __all__ = ["SPIN_SLICE_S", "build_parser", "main"]
@@ -88,9 +87,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     receive = ReceiveThreads(int(args.receive_priority))
     # the high-rate topics only once a client subscribes (as Foxglove's ROS bridge): a bridge nobody
     # watches reads ~0.2k messages a second instead of ~5k, and one watching two lasers ~2k
-    # dds: taken on a timer every few ms, not one wake-up per message (LOSSLESS_POLL_PERIOD_S)
+    # dds: taken on a timer every few ms, not one wake-up per message (BRIDGE_POLL_PERIOD_S)
     tap = attach(backend, server, sensors=args.sensors, lazy_above_hz=BRIDGE_LAZY_ABOVE_HZ,
-                 poll_period_s=LOSSLESS_POLL_PERIOD_S if args.backend == "dds" else None)
+                 poll_period_s=BRIDGE_POLL_PERIOD_S if args.backend == "dds" else None)
     stop = {"flag": False}
 
     def on_signal(signum: int, frame: Any) -> None:

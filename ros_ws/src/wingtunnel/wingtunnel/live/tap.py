@@ -17,12 +17,19 @@ from typing import Any
 from wingtunnel.live.server import LiveServer
 from wingtunnel.msgs.topics import TopicSpec, all_topics, lossless_qos
 
-__all__ = ["BRIDGE_LAZY_ABOVE_HZ", "LiveTap", "attach", "read_from_start"]
+__all__ = ["BRIDGE_LAZY_ABOVE_HZ", "BRIDGE_POLL_PERIOD_S", "LiveTap", "attach", "read_from_start"]
 
 BRIDGE_LAZY_ABOVE_HZ = 100.0
 """The bridge process reads a topic with a nominal rate above this only once a client subscribes to it (the
 lasers, the command, actuators, true state, gust, clock); the rest (airspeed, stopper and safety events)
 from the start. Only those gate a session's start (``nodes.session_run.expected_subscribers``)."""
+
+BRIDGE_POLL_PERIOD_S = 0.005
+"""How often the bridge process on dds takes what arrived: its keep-all readers do not wake it per sample
+(``create_subscription(..., wake=False)``), a timer of this period does (~200 wake-ups a second instead of
+one per message). The log time it forwards is then the take, up to this much after the arrival. The bag
+recorder takes every sample on arrival instead: a bag's log time is the receive time, and the report's time
+series (``report/data.py``: sample rate, PSD, command latency) are built on it."""
 
 
 def read_from_start(spec: TopicSpec, lazy_above_hz: float | None) -> bool:

@@ -189,14 +189,6 @@ def all_topics(sensors: tuple[str, ...] | list[str]) -> list[TopicSpec]:
 LOSSLESS_DEPTH = 1000
 """Depth a keep-all reader announces (its history is keep-all; the depth is informational)."""
 
-LOSSLESS_POLL_PERIOD_S = 0.005
-"""How often the live bridge on dds takes what arrived: its keep-all readers do not wake it per sample
-(``create_subscription(..., wake=False)``), a timer of this period does (~200 wake-ups a second instead of
-one per message). The log time it forwards is then the take, up to this much after the arrival. The bag
-recorder takes every sample on arrival: a bag's log time is the receive time, and the report's time series
-(``report/data.py``: sample rate, PSD, command latency) are built on it."""
-
-
 def lossless_qos(spec: TopicSpec) -> QoS:
     """The QoS of a reader that must see every sample of ``spec`` (the bag recorder, the live bridge):
     the topic's own QoS with keep-all history. History is local to the reader and takes no part in QoS
