@@ -1,12 +1,16 @@
 """The stopper's supervisor steps pair one sample set's lasers when its inputs are dispatched as the dds
 backend does with ``wake=False`` readers: at a wake-up, the deferred readers first in the order they were
-subscribed, then the reader that woke the process. A controller status (``/diagnostics``, which steps the
+subscribed, then the reader that woke the process. A controller status (``/diagnostics``, which stepped the
 supervisor at once) used to be dispatched between the two lasers of a set; from then on every step paired
-one laser's sample with the other's previous one (review of 2fdf769)."""
+one laser's sample with the other's previous one (review of 2fdf769). Subscribing the other inputs before
+the lasers mended that for one dispatch order; the status now waits for the next step, so no order splits
+a set (the ``reversed`` case failed with the status stepping at once)."""
 
 from __future__ import annotations
 
 from typing import Any
+
+import pytest
 
 from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes import stopper as stopper_node
@@ -19,8 +23,9 @@ PERIOD_NS = 1_000_000
 class DeferredDispatch:
     """Subscriptions of one node recorded in order; :meth:`wake` dispatches as dds does."""
 
-    def __init__(self, node: Any) -> None:
+    def __init__(self, node: Any, order: str) -> None:
         self.node = node
+        self.order = order
         self.subs: list[tuple[str, Any, bool]] = []
         self.pending: dict[str, list[Any]] = {}
         inner = node.create_subscription
@@ -36,18 +41,20 @@ class DeferredDispatch:
         self.pending.setdefault(topic, []).append(msg)
 
     def wake(self) -> None:
+        subs = self.subs if self.order == "subscribed" else self.subs[::-1]
         for woken in (False, True):
-            for topic, cb, wake in self.subs:
+            for topic, cb, wake in subs:
                 if wake == woken:
                     for msg in self.pending.pop(topic, []):
                         cb(msg)
 
 
-def test_a_controller_status_between_two_lasers_of_a_set_does_not_split_the_sets() -> None:
+@pytest.mark.parametrize("order", ["subscribed", "reversed"])
+def test_a_controller_status_between_two_lasers_of_a_set_does_not_split_the_sets(order: str) -> None:
     be = InprocBackend()
     params = {"monitored_sensors": ["tip_le", "tip_te"], "sensors": ["tip_le", "tip_te", "mid_le", "mid_te"]}
     node = be.create_node(stopper_node.NODE_NAME, parameters=params)
-    dispatch = DeferredDispatch(node)
+    dispatch = DeferredDispatch(node, order)
     st = SupervisorStopperNode(node, node.declare_parameters(stopper_node.PARAMETERS))
     woken = [t for t, _, w in dispatch.subs if w]
     assert woken == ["/wing/laser/tip_te"]  # the set's last laser wakes the node
@@ -70,5 +77,6 @@ def test_a_controller_status_between_two_lasers_of_a_set_does_not_split_the_sets
         dispatch.arrive("/wing/laser/tip_te", mk.range_msg(stamp, "laser_tip_te", 0.1, 0.05, 0.15, 1e-10))
         dispatch.wake()
     pairs = [s for s in steps if len(s) == 2]
-    assert len(pairs) >= 38
+    assert len(pairs) >= 38, steps[:6]
     assert all(a == b for a, b in pairs), [p for p in pairs if p[0] != p[1]][:3]
+    assert st.sup.controller_on is True and st.sup.controller_healthy is True  # the status got in

@@ -5,7 +5,8 @@ readings (displacement from the Range convention), ``/tunnel/airspeed``, ``/wing
 (controller watchdog), the controller's ``/diagnostics`` (``mode`` off -> controller off; level OK ->
 healthy) and ``/stopper/state``.
 
-The callbacks only note what arrived; the supervisor is stepped **once per plant sample**: when every
+The callbacks only note what arrived (a controller status too: its mode and health go into the next step);
+the supervisor is stepped **once per plant sample**: when every
 monitored sensor's reading of one sample instant is in (or a sensor's next reading arrives before the set is
 complete: a lost sample), with everything that arrived since the previous step — as
 :func:`wingtunnel.safety.harness.run_case` (and so ``safety-batch``) steps it. A timer every
@@ -83,14 +84,16 @@ class SupervisorStopperNode:
         self._command_t_s = 0.0
         self._airspeed: float | None = None
         self._stopper_position: float | None = None
+        self._controller_on: bool | None = None
+        self._controller_healthy: bool | None = None
         self._last_step_ns = -(1 << 62)
 
         self.ports = StopperPorts(node, params)
         # the other inputs go into the next step (a laser set or the watchdog tick wakes the node, at least
-        # every tick_period_s): they do not wake it themselves (a command arrival is noted up to a tick late).
-        # Subscribed before the lasers: a wake-up dispatches its deferred readers in subscription order, so a
-        # controller status (which steps the supervisor at once) comes before the lasers of that wake-up,
-        # never between two lasers of one set (that split every set from then on: test_stopper_wake_order)
+        # every tick_period_s): they do not wake it themselves, nor step the supervisor (a command arrival or
+        # a controller status is noted up to a tick late). So the order in which a wake-up dispatches its
+        # readers cannot split a sample set (a status that stepped at once between a set's two lasers paired
+        # one laser with the other's previous sample from then on: test_stopper_wake_order)
         self.ports.subscribe("/tunnel/airspeed", self._on_airspeed, wake=False)
         self.ports.subscribe("/wing/command", self._on_command, wake=False)
         self.ports.subscribe("/diagnostics", self._on_diagnostics, wake=False)
@@ -182,8 +185,9 @@ class SupervisorStopperNode:
             if not str(st.name).startswith("controller"):
                 continue
             mode = next((kv.value for kv in st.values if kv.key == "mode"), None)
-            on = None if mode is None else mode != "off"
-            self._step(self._now_s(), controller_on=on, controller_healthy=int(st.level) == 0)
+            if mode is not None:  # for the next step, like every input but the lasers' sets
+                self._controller_on = mode != "off"
+            self._controller_healthy = int(st.level) == 0
 
     def _on_stopper_state(self, msg: Any) -> None:
         for name, value in zip(msg.name, msg.position, strict=False):
@@ -207,6 +211,8 @@ class SupervisorStopperNode:
             command=self._command,
             command_t_s=self._command_t_s if self._command else None,
             stopper_position=self._stopper_position,
+            controller_on=self._controller_on,
+            controller_healthy=self._controller_healthy,
             **inputs,
         )
         self._present.fill(False)
@@ -214,6 +220,8 @@ class SupervisorStopperNode:
         self._command = False
         self._airspeed = None
         self._stopper_position = None
+        self._controller_on = None
+        self._controller_healthy = None
         self._last_step_ns = round(t_s * 1e9)
         self.steps += 1
         self.timer.reset()  # kick the watchdog timer
