@@ -88,10 +88,9 @@ class LQGCompensator:
         self._e = np.zeros(p)
         self._finite = np.ones(p, dtype=bool)
         self._u_prev = np.zeros(m)
-        self._lo = np.zeros(m)
-        self._hi = np.zeros(m)
-        self._neg_limit = np.zeros(m)
         self._du = np.zeros(m)
+        self._du_list: list[float] = [0.0] * m  # the limits as Python floats (refresh)
+        self._limit_list: list[float] = [0.0] * m
         self.refresh()
         self.steps = 0
         self.missing_samples = 0
@@ -137,8 +136,9 @@ class LQGCompensator:
             bits = int(valid) & self._full
         else:
             bits = 0
-            for i in range(self.n_sensors):  # p <= 8 element reads: no temporary arrays
-                if valid[i]:
+            flags = valid.tolist() if isinstance(valid, np.ndarray) else valid
+            for i, v in enumerate(flags):  # p <= 8 flags: Python reads beat NumPy element reads
+                if v:
                     bits |= 1 << i
         e = self._e
         np.dot(self._C, self._xb, out=self._yp)
@@ -162,13 +162,22 @@ class LQGCompensator:
             self._xh[:] = 0.0
             u[:] = 0.0
             self.divergences += 1
-        # rate limit, then saturation
-        np.subtract(self._u_prev, self._du, out=self._lo)
-        np.add(self._u_prev, self._du, out=self._hi)
-        np.maximum(u, self._lo, out=u)
-        np.minimum(u, self._hi, out=u)
-        np.maximum(u, self._neg_limit, out=u)
-        np.minimum(u, self._u_limit, out=u)
+        # rate limit, then saturation: per actuator in Python floats (m <= 3: four NumPy calls on 2-element
+        # arrays cost ~4x this); the same IEEE operations and comparisons as np.maximum / np.minimum
+        du, limit = self._du_list, self._limit_list
+        for i, (v, prev) in enumerate(zip(u.tolist(), self._u_prev.tolist(), strict=True)):
+            lo = prev - du[i]
+            if v < lo:
+                v = lo
+            hi = prev + du[i]
+            if v > hi:
+                v = hi
+            lim = limit[i]
+            if v < -lim:
+                v = -lim
+            if v > lim:
+                v = lim
+            u[i] = v
         return u
 
     def advance(self, u_applied: FloatArray) -> None:
@@ -196,4 +205,5 @@ class LQGCompensator:
         self._PG[:, n:] = self._Gamma
         np.negative(self._K, out=self._negK)
         np.multiply(self._rate, self.dt_s, out=self._du)
-        np.negative(self._u_limit, out=self._neg_limit)
+        self._du_list[:] = self._du.tolist()
+        self._limit_list[:] = self._u_limit.tolist()
