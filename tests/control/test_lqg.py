@@ -51,6 +51,11 @@ def test_saturation_rate_limit_and_anti_windup(plant) -> None:
         xh = xb + d.M[-1] @ (y - d.C @ xb)
         np.testing.assert_allclose(comp.prior, d.Phi @ xh + d.Gamma @ u, rtol=1e-10, atol=1e-15)
         unlimited = -d.K @ xh
+        # rate limit about the previous command, then saturation (as np.maximum / np.minimum would)
+        du = comp.matrices["rate_limit_per_s"] / 500.0
+        lim = comp.matrices["u_limit"]
+        expected = np.minimum(np.maximum(np.minimum(np.maximum(unlimited, prev - du), prev + du), -lim), lim)
+        np.testing.assert_allclose(u, expected, rtol=1e-12, atol=1e-12)
         hit_limit |= abs(unlimited[0]) > 5.0 and abs(u[0]) == pytest.approx(5.0)
         hit_rate |= abs(unlimited[1] - prev[1]) > du_max and abs(u[1] - prev[1]) == pytest.approx(du_max)
         prev = u
