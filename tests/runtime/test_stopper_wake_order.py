@@ -80,3 +80,38 @@ def test_a_controller_status_between_two_lasers_of_a_set_does_not_split_the_sets
     assert len(pairs) >= 38, steps[:6]
     assert all(a == b for a, b in pairs), [p for p in pairs if p[0] != p[1]][:3]
     assert st.sup.controller_on is True and st.sup.controller_healthy is True  # the status got in
+
+
+@pytest.mark.parametrize("cause", ["watchdog", "lost"])
+def test_a_set_split_by_a_watchdog_step_or_a_lost_sample_does_not_mispair_the_later_sets(cause: str) -> None:
+    """A watchdog tick that steps the supervisor between a set's two lasers (the timer woke the node after
+    tip_le, before tip_te), or a lost tip_le sample, left one laser of the next set pending: every later step
+    then paired tip_te's sample with the next instant's tip_le (review of the eighteenth session). A reading
+    of another sample instant now steps what is in first."""
+    be = InprocBackend()
+    params = {"monitored_sensors": ["tip_le", "tip_te"], "sensors": ["tip_le", "tip_te", "mid_le", "mid_te"]}
+    node = be.create_node(stopper_node.NODE_NAME, parameters=params)
+    dispatch = DeferredDispatch(node, "subscribed")
+    st = SupervisorStopperNode(node, node.declare_parameters(stopper_node.PARAMETERS))
+    steps: list[tuple[float, ...]] = []
+    step = st.sup.step
+
+    def spy(t_s: float, **kw: Any) -> Any:
+        if kw.get("laser_present") is not None:
+            steps.append(tuple(kw["laser_t_s"][kw["laser_present"]]))
+        return step(t_s, **kw)
+
+    st.sup.step = spy  # type: ignore[method-assignment]
+    for k in range(1, 40):
+        stamp = k * PERIOD_NS
+        if not (cause == "lost" and k == 5):
+            dispatch.arrive("/wing/laser/tip_le", mk.range_msg(stamp, "laser_tip_le", 0.1, 0.05, 0.15, 1e-10))
+        if cause == "watchdog" and k == 5:
+            dispatch.wake()  # the timer's wake-up: the deferred tip_le is dispatched, then the tick steps
+            st._step(st._now_s())
+        dispatch.arrive("/wing/laser/tip_te", mk.range_msg(stamp, "laser_tip_te", 0.1, 0.05, 0.15, 1e-10))
+        dispatch.wake()
+    later = [s for s in steps if s and s[0] > 6 * PERIOD_NS * 1e-9]
+    assert len(later) == 33, steps[:12]  # sets 7 .. 39, each one step
+    bad = [s for s in later if len(s) != 2 or s[0] != s[1]]
+    assert not bad, bad[:3]

@@ -80,6 +80,7 @@ class SupervisorStopperNode:
         self._t_s = np.zeros(n)
         self._present = np.zeros(n, dtype=bool)
         self._n_present = 0
+        self._set_k = 0  # sample instant of the readings present (when _n_present > 0)
         self._command = False
         self._command_t_s = 0.0
         self._airspeed: float | None = None
@@ -135,17 +136,23 @@ class SupervisorStopperNode:
         now_ns = self.node.now_ns
         step = self._step_inputs_now  # run_over is checked first
 
+        fs = self.sup.sample_rate_hz
+
         def cb(msg: Any) -> None:
             if self.run_over:
                 return
             self.readings += 1
-            if present[i]:  # this sensor's next sample before the set was complete: step with what is in
+            st = msg.header.stamp
+            stamp = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+            k = round(stamp * 1e-9 * fs)  # the reading's sample instant (as the growth monitor counts them)
+            if self._n_present and (present[i] or k != self._set_k):
+                # this sensor's next sample, or another instant's, before the set was complete (a lost sample,
+                # or a step that took part of the set): step with what is in, so the next set starts whole
                 step(now_ns() * 1e-9)
+            self._set_k = k
             r = float(msg.range)
             # displacement (safety.supervisor.displacement_from_range): +/-inf and nan pass through
             m[i] = r - 0.5 * (float(msg.min_range) + float(msg.max_range)) if isfinite(r) else r
-            st = msg.header.stamp
-            stamp = int(st.sec) * 1_000_000_000 + int(st.nanosec)
             t_s[i] = stamp * 1e-9
             if stamp > (self._last_stamp_ns or 0):
                 self._last_stamp_ns = stamp
