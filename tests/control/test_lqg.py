@@ -52,10 +52,12 @@ def test_saturation_rate_limit_and_anti_windup(plant) -> None:
         np.testing.assert_allclose(comp.prior, d.Phi @ xh + d.Gamma @ u, rtol=1e-10, atol=1e-15)
         unlimited = -d.K @ xh
         # rate limit about the previous command, then saturation (as np.maximum / np.minimum would)
-        du = comp.matrices["rate_limit_per_s"] / 500.0
+        du = comp.matrices["rate_limit_per_s"] * comp.dt_s
         lim = comp.matrices["u_limit"]
-        expected = np.minimum(np.maximum(np.minimum(np.maximum(unlimited, prev - du), prev + du), -lim), lim)
-        np.testing.assert_allclose(u, expected, rtol=1e-12, atol=1e-12)
+        unlimited_own = -comp.matrices["K"] @ comp.estimate  # the estimate the compensator used
+        rate_limited = np.minimum(np.maximum(unlimited_own, prev - du), prev + du)
+        expected = np.minimum(np.maximum(rate_limited, -lim), lim)
+        assert u.tobytes() == expected.tobytes(), (u, expected)  # bitwise
         hit_limit |= abs(unlimited[0]) > 5.0 and abs(u[0]) == pytest.approx(5.0)
         hit_rate |= abs(unlimited[1] - prev[1]) > du_max and abs(u[1] - prev[1]) == pytest.approx(du_max)
         prev = u

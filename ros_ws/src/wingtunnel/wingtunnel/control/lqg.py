@@ -9,8 +9,9 @@ One step (current-estimate form, the sample just taken is used; see :mod:`wingtu
                 u  = clip(u, -u_limit, u_limit)                  saturation
     prediction  xb = Phi xh + Gamma u          (the command actually applied: anti-windup)
 
-Every array is allocated in the constructor; a step only runs NumPy kernels with ``out=`` arguments and
-allocates no array. ``step`` returns the compensator's own command buffer: copy it if you keep it past the
+Every array is allocated in the constructor; a step runs its products as NumPy kernels with ``out=``
+arguments and allocates no array (the per-actuator limits and the sensor mask are read as a few Python
+floats and flags). ``step`` returns the compensator's own command buffer: copy it if you keep it past the
 next call. A node that applies something else than the returned command (safety clamp, actuator fault) calls
 :meth:`LQGCompensator.output` and then :meth:`LQGCompensator.advance` with the command really applied.
 
@@ -137,8 +138,8 @@ class LQGCompensator:
         else:
             bits = 0
             flags = valid.tolist() if isinstance(valid, np.ndarray) else valid
-            for i, v in enumerate(flags):  # p <= 8 flags: Python reads beat NumPy element reads
-                if v:
+            for i in range(self.n_sensors):  # p <= 8 flags: Python reads beat NumPy element reads
+                if flags[i]:
                     bits |= 1 << i
         e = self._e
         np.dot(self._C, self._xb, out=self._yp)
@@ -162,8 +163,9 @@ class LQGCompensator:
             self._xh[:] = 0.0
             u[:] = 0.0
             self.divergences += 1
-        # rate limit, then saturation: per actuator in Python floats (m <= 3: four NumPy calls on 2-element
-        # arrays cost ~4x this); the same IEEE operations and comparisons as np.maximum / np.minimum
+        # rate limit, then saturation: per actuator in Python floats (m <= 3: six NumPy calls on 2-element
+        # arrays cost ~4x this); for every command this can produce (finite, limits > 0) the same IEEE
+        # results as np.maximum / np.minimum
         du, limit = self._du_list, self._limit_list
         for i, (v, prev) in enumerate(zip(u.tolist(), self._u_prev.tolist(), strict=True)):
             lo = prev - du[i]
