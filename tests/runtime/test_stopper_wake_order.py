@@ -49,15 +49,14 @@ class DeferredDispatch:
                         cb(msg)
 
 
-@pytest.mark.parametrize("order", ["subscribed", "reversed"])
-def test_a_controller_status_between_two_lasers_of_a_set_does_not_split_the_sets(order: str) -> None:
+def _stopper(order: str) -> tuple[DeferredDispatch, SupervisorStopperNode, list[tuple[float, ...]]]:
+    """A stopper on the tip lasers with ``DeferredDispatch(order)``, and the list that collects the stamps of
+    the lasers each supervisor step got."""
     be = InprocBackend()
     params = {"monitored_sensors": ["tip_le", "tip_te"], "sensors": ["tip_le", "tip_te", "mid_le", "mid_te"]}
     node = be.create_node(stopper_node.NODE_NAME, parameters=params)
     dispatch = DeferredDispatch(node, order)
     st = SupervisorStopperNode(node, node.declare_parameters(stopper_node.PARAMETERS))
-    woken = [t for t, _, w in dispatch.subs if w]
-    assert woken == ["/wing/laser/tip_te"]  # the set's last laser wakes the node
     steps: list[tuple[float, ...]] = []
     step = st.sup.step
 
@@ -67,6 +66,14 @@ def test_a_controller_status_between_two_lasers_of_a_set_does_not_split_the_sets
         return step(t_s, **kw)
 
     st.sup.step = spy  # type: ignore[method-assignment]
+    return dispatch, st, steps
+
+
+@pytest.mark.parametrize("order", ["subscribed", "reversed"])
+def test_a_controller_status_between_two_lasers_of_a_set_does_not_split_the_sets(order: str) -> None:
+    dispatch, st, steps = _stopper(order)
+    woken = [t for t, _, w in dispatch.subs if w]
+    assert woken == ["/wing/laser/tip_te"]  # the set's last laser wakes the node
     status = mk.diagnostic_array(0, [mk.diagnostic_status("controller: loop", {"mode": "flutter"},
                                                          hardware_id="controller")])
     for k in range(1, 40):
@@ -88,20 +95,7 @@ def test_a_set_split_by_a_watchdog_step_or_a_lost_sample_does_not_mispair_the_la
     tip_le, before tip_te), or a lost tip_le sample, left one laser of the next set pending: every later step
     then paired tip_te's sample with the next instant's tip_le (review of the eighteenth session). A reading
     of another sample instant now steps what is in first."""
-    be = InprocBackend()
-    params = {"monitored_sensors": ["tip_le", "tip_te"], "sensors": ["tip_le", "tip_te", "mid_le", "mid_te"]}
-    node = be.create_node(stopper_node.NODE_NAME, parameters=params)
-    dispatch = DeferredDispatch(node, "subscribed")
-    st = SupervisorStopperNode(node, node.declare_parameters(stopper_node.PARAMETERS))
-    steps: list[tuple[float, ...]] = []
-    step = st.sup.step
-
-    def spy(t_s: float, **kw: Any) -> Any:
-        if kw.get("laser_present") is not None:
-            steps.append(tuple(kw["laser_t_s"][kw["laser_present"]]))
-        return step(t_s, **kw)
-
-    st.sup.step = spy  # type: ignore[method-assignment]
+    dispatch, st, steps = _stopper("subscribed")
     for k in range(1, 40):
         stamp = k * PERIOD_NS
         if not (cause == "lost" and k == 5):

@@ -89,7 +89,6 @@ class LQGCompensator:
         self._e = np.zeros(p)
         self._finite = np.ones(p, dtype=bool)
         self._u_prev = np.zeros(m)
-        self._du = np.zeros(m)
         self._du_list: list[float] = [0.0] * m  # the limits as Python floats (refresh)
         self._limit_list: list[float] = [0.0] * m
         self.refresh()
@@ -206,6 +205,5 @@ class LQGCompensator:
         self._PG[:, :n] = self._Phi
         self._PG[:, n:] = self._Gamma
         np.negative(self._K, out=self._negK)
-        np.multiply(self._rate, self.dt_s, out=self._du)
-        self._du_list[:] = self._du.tolist()
+        self._du_list[:] = (self._rate * self.dt_s).tolist()  # rate limit per step
         self._limit_list[:] = self._u_limit.tolist()

@@ -7,8 +7,9 @@ healthy) and ``/stopper/state``.
 
 The callbacks only note what arrived (a controller status too: its mode and health go into the next step);
 the supervisor is stepped **once per plant sample**: when every
-monitored sensor's reading of one sample instant is in (or a sensor's next reading arrives before the set is
-complete: a lost sample), with everything that arrived since the previous step — as
+monitored sensor's reading of one sample instant is in (or a reading of another instant arrives before the
+set is complete: a lost sample, or a watchdog tick or manual deploy that took part of the set), with
+everything that arrived since the previous step — as
 :func:`wingtunnel.safety.harness.run_case` (and so ``safety-batch``) steps it. A timer every
 ``tick_period_s``, kicked by every step, steps it when no step came for a period, so its watchdogs expire on
 time even when the lasers stop — from the first laser sample on, so that processes starting in any order do
@@ -92,9 +93,8 @@ class SupervisorStopperNode:
         self.ports = StopperPorts(node, params)
         # the other inputs go into the next step (a laser set or the watchdog tick wakes the node, at least
         # every tick_period_s): they do not wake it themselves, nor step the supervisor (a command arrival or
-        # a controller status is noted up to a tick late). So the order in which a wake-up dispatches its
-        # readers cannot split a sample set (a status that stepped at once between a set's two lasers paired
-        # one laser with the other's previous sample from then on: test_stopper_wake_order)
+        # a controller status is noted up to a tick late), so no dispatch order at a wake-up splits a sample
+        # set; a set split anyway is closed by the next instant's reading (test_stopper_wake_order)
         self.ports.subscribe("/tunnel/airspeed", self._on_airspeed, wake=False)
         self.ports.subscribe("/wing/command", self._on_command, wake=False)
         self.ports.subscribe("/diagnostics", self._on_diagnostics, wake=False)
@@ -135,7 +135,6 @@ class SupervisorStopperNode:
         isfinite = math.isfinite
         now_ns = self.node.now_ns
         step = self._step_inputs_now  # run_over is checked first
-
         fs = self.sup.sample_rate_hz
 
         def cb(msg: Any) -> None:
@@ -144,7 +143,8 @@ class SupervisorStopperNode:
             self.readings += 1
             st = msg.header.stamp
             stamp = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-            k = round(stamp * 1e-9 * fs)  # the reading's sample instant (as the growth monitor counts them)
+            ts = stamp * 1e-9
+            k = round(ts * fs)  # the reading's sample instant (as the growth monitor counts them)
             if self._n_present and (present[i] or k != self._set_k):
                 # this sensor's next sample, or another instant's, before the set was complete (a lost sample,
                 # or a step that took part of the set): step with what is in, so the next set starts whole
@@ -153,7 +153,7 @@ class SupervisorStopperNode:
             r = float(msg.range)
             # displacement (safety.supervisor.displacement_from_range): +/-inf and nan pass through
             m[i] = r - 0.5 * (float(msg.min_range) + float(msg.max_range)) if isfinite(r) else r
-            t_s[i] = stamp * 1e-9
+            t_s[i] = ts
             if stamp > (self._last_stamp_ns or 0):
                 self._last_stamp_ns = stamp
                 if self._first_stamp_ns is None:
