@@ -84,6 +84,7 @@ class SupervisorStopperNode:
         self._set_k = 0  # sample instant of the readings present (when _n_present > 0)
         self._command = False
         self._command_t_s = 0.0
+        self.commands_received = 0  # controller commands that reached this node (summary)
         self._airspeed: float | None = None
         self._stopper_position: float | None = None
         self._controller_on: bool | None = None
@@ -179,6 +180,7 @@ class SupervisorStopperNode:
             self._airspeed = v
 
     def _on_command(self, msg: Any) -> None:
+        self.commands_received += 1
         self._command = True
         self._command_t_s = self._now_s()
 
@@ -326,4 +328,7 @@ class SupervisorStopperNode:
         self.state_timer.cancel()
         out = self.summary()
         out["events"] = self.sup.event_dicts()
+        # the controller watchdog is armed by the first command: a stopper that never heard the controller
+        # cannot see it stop (seen: two secure participants on one host that never discovered each other)
+        out["commands_received"] = self.commands_received
         return self.ports.close_summary(out)

@@ -71,15 +71,20 @@ class VethLink:
         return ["ip", "netns", "exec", self.ns(side), *argv]
 
     def cyclone_config(self, side: Side) -> CycloneConfig:
-        """Cyclone bound to this side's veth end, multicast off, the other end as the only peer."""
+        """Cyclone bound to this side's veth end, multicast off; peers: this end, then the other end.
+
+        With multicast off, a participant finds another only through a peer address: processes on the
+        same host find each other through that host's own address. Without it, two secure processes in one
+        namespace (controller and stopper) never matched, while each matched the other host (seen: the
+        stopper heard no command in a whole run)."""
         if side == "a":
-            return CycloneConfig(interfaces=(self.if_a,), peers=(self.addr_b,))
-        return CycloneConfig(interfaces=(self.if_b,), peers=(self.addr_a,))
+            return CycloneConfig(interfaces=(self.if_a,), peers=(self.addr_a, self.addr_b))
+        return CycloneConfig(interfaces=(self.if_b,), peers=(self.addr_b, self.addr_a))
 
     def runner_args(self, side: Side) -> list[str]:
         """``--interface``/``--peer`` options of :mod:`wingtunnel.transport.runner` for ``side``."""
         cfg = self.cyclone_config(side)
-        return ["--interface", cfg.interfaces[0], "--peer", cfg.peers[0]]
+        return ["--interface", cfg.interfaces[0], *(a for p in cfg.peers for a in ("--peer", p))]
 
     def env(self, side: Side, domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
         """Environment for a process on ``side`` (``CYCLONEDDS_URI`` file, ``ROS_DOMAIN_ID``)."""
