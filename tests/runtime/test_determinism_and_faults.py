@@ -182,3 +182,24 @@ def test_a_first_command_before_the_subscribers_matched_does_not_start_the_run()
     be.spin(600_000_000)
     assert plant.t_start_ns is not None and plant.t_start_ns >= 300_000_000
     assert len(got) == plant._laser_pubs[0].published > 0  # the late subscriber has every sample
+
+
+def test_an_outsiders_commands_do_not_feed_the_stopper_controller_watchdog() -> None:
+    """Commands the plant rejects (joint ``a``, which the model does not have) used to feed the stopper's
+    controller watchdog: with an outsider publishing them at 100 Hz, a controller that stopped for good never
+    timed out (found by the two-namespace test, nineteenth session). The stopper now counts a command only if
+    the plant would apply it (``nodes.commands``), and deploys within the watchdog's timeout."""
+    be, plant, ctl, stop = _inproc_nodes()
+    outsider = be.create_node("outsider")
+    pub = outsider.create_publisher("sensor_msgs/msg/JointState", "/wing/command")
+    outsider.create_timer(0.01, lambda: pub.publish(mk.joint_state(outsider.now_ns(), ["a"], [1.0])))
+    be.spin(500_000_000)
+    assert not stop.summary()["deployed"]
+    ctl.timer.cancel()  # the controller stops at 0.5 s; the outsider goes on
+    be.spin(800_000_000)
+    s = stop.close()
+    assert s["deployed"] and s["cause"] == "controller_timeout", s["events"]
+    timeout_s = stop.sup.controller_watchdog.timeout_ns * 1e-9
+    assert 0.5 + timeout_s <= s["deploy_t_ns"] * 1e-9 <= 0.5 + timeout_s + 0.01
+    assert s["commands_rejected"] >= 70 and plant.counts["commands_rejected"] >= 70  # both rejected them
+    assert s["commands_received"] == ctl.commands  # every controller command, none of the outsider's

@@ -23,6 +23,7 @@ import numpy as np
 from wingtunnel.config.schema import Field
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
+from wingtunnel.nodes.commands import command_values
 from wingtunnel.nodes.models import load_node_model
 from wingtunnel.nodes.subscriber_gate import SubscriberGate
 from wingtunnel.nodes.timing import LoopTimer, Ring, timer_lateness_ns
@@ -393,13 +394,7 @@ class PlantSimNode:
         now = self.node.now_ns()
         cmd = self._cmd
         cmd.fill(np.nan)
-        ok = False
-        for name, value in zip(msg.name, msg.position, strict=False):
-            i = self._in_index.get(name)
-            if i is not None and math.isfinite(value):
-                cmd[i] = value
-                ok = True
-        if not ok:
+        if not command_values(msg, self._in_index, cmd):
             self.counts["commands_rejected"] += 1
             return
         self.sim.set_command(cmd)

@@ -2,8 +2,8 @@
 
 Same topics as the first version (:mod:`wingtunnel.nodes.stopper`) plus the supervisor's inputs: laser
 readings (displacement from the Range convention), ``/tunnel/airspeed``, ``/wing/command`` arrivals
-(controller watchdog), the controller's ``/diagnostics`` (``mode`` off -> controller off; level OK ->
-healthy) and ``/stopper/state``.
+(controller watchdog; only commands the plant would apply, :mod:`wingtunnel.nodes.commands`), the
+controller's ``/diagnostics`` (``mode`` off -> controller off; level OK -> healthy) and ``/stopper/state``.
 
 The callbacks only note what arrived (a controller status too: its mode and health go into the next step);
 the supervisor is stepped **once per plant sample**: when every
@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from wingtunnel.msgs import topics as tp
+from wingtunnel.nodes.commands import command_values, input_index
 from wingtunnel.nodes.models import laser_names, load_node_model, published_lasers, waking_sensor
 from wingtunnel.nodes.stopper import StopperPorts, effective_displacement
 from wingtunnel.nodes.timing import LoopTimer, timer_lateness_ns
@@ -84,7 +85,10 @@ class SupervisorStopperNode:
         self._set_k = 0  # sample instant of the readings present (when _n_present > 0)
         self._command = False
         self._command_t_s = 0.0
-        self.commands_received = 0  # controller commands that reached this node (summary)
+        # a command feeds the controller watchdog only if the plant would apply it (nodes.commands)
+        self._inputs = input_index(params["model"], params["model_overrides"])
+        self.commands_received = 0  # such commands that reached this node (summary)
+        self.commands_rejected = 0  # the others
         self._airspeed: float | None = None
         self._stopper_position: float | None = None
         self._controller_on: bool | None = None
@@ -180,6 +184,9 @@ class SupervisorStopperNode:
             self._airspeed = v
 
     def _on_command(self, msg: Any) -> None:
+        if not command_values(msg, self._inputs):
+            self.commands_rejected += 1
+            return
         self.commands_received += 1
         self._command = True
         self._command_t_s = self._now_s()
@@ -331,4 +338,5 @@ class SupervisorStopperNode:
         # the controller watchdog is armed by the first command: a stopper that never heard the controller
         # cannot see it stop (seen: two secure participants on one host that never discovered each other)
         out["commands_received"] = self.commands_received
+        out["commands_rejected"] = self.commands_rejected
         return self.ports.close_summary(out)
