@@ -11,9 +11,10 @@ controller's commands still cross the link.
 The processes start as a session starts them (``session_run``): the wall-clock node parameters, and each node
 holding its first messages until every subscriber has matched, so the loop runs only after every node's
 set-up. The outsider starts first and is up before the nodes start. Started all at once, their set-ups
-(imports, the design) kept both CPUs busy for ~2 s, into the loop's first seconds. This VM's host then
-deschedules a vCPU for ~100 ms (docs/benchmarks.md, nineteenth session), longer than the stopper's 100 ms
-controller watchdog: one fresh-clone run in nine deployed on ``controller_timeout``."""
+(imports, the design) kept both CPUs busy for ~2 s while the plant's loop could already run (it started at
+the controller's first command). A busy machine is where this VM's host deschedules a vCPU for ~100 ms
+(docs/benchmarks.md, nineteenth session), as long as the stopper's controller watchdog: one fresh-clone run
+in nine had deployed on ``controller_timeout``."""
 
 from __future__ import annotations
 
@@ -124,11 +125,10 @@ def test_closed_loop_across_two_namespaces(tmp_path: Path, secure: bool) -> None
         assert probe["matched"] == 0 and plant["commands_rejected"] == 0, (probe, plant["commands_rejected"])
     else:
         assert probe["matched"] >= 1 and plant["commands_rejected"] > 0, (probe, plant["commands_rejected"])
-    if not secure:  # above open-loop flutter, held by the remote LQG
-        assert plant["max_tip_displacement_m"] < 0.01, plant
-    # secure: not this bound. Its nodes have less headroom (docs/security.md: +12-17 % CPU per node, the
-    # 0.10 binding); one run here had the plant at 608 Hz and the tip at 10.8 mm. The loop must still hold,
-    # without a deploy (below), and the commands cross the link (above).
+    # above open-loop flutter, held by the remote LQG. The secure arm had not checked this: one run had the
+    # plant at 608 Hz and the tip at 10.8 mm, when the processes started all at once. Started as a session
+    # starts them, 6 of 6 secure runs held it at 4.78 mm (nineteenth session)
+    assert plant["max_tip_displacement_m"] < 0.01, plant
     assert plant["stopper_command_s"] is None
     stopper = json.loads((tmp_path / "stopper.out.json").read_text())
     assert stopper["readings"] > 1000 and not stopper["deployed"]
