@@ -199,6 +199,28 @@ def test_psd_peak_is_the_dominant_tip_frequency():
     assert "stowed" in ax.get_title()
 
 
+def test_psd_of_a_late_session_uses_the_lasers_sample_rate_not_their_arrivals():
+    """A session that ran late has log times in bursts: the plant published the samples it owed in one tick,
+    the recorder took them together. The PSD used the median log-time step as its sampling rate (seen on a
+    busy machine: 1091 Hz for a 1 kHz laser), so every frequency it reported was off by that factor. It now
+    uses the rate of the lasers' header stamps. Here a 37 Hz sine sampled at 1 kHz arrives in threes, 0.1 ms
+    apart, every 3 ms (median log step 0.1 ms); its PSD peak must be at 37 Hz."""
+    from wingtunnel.report.data import Series, SessionData
+    from wingtunnel.report.figure import tip_psd
+
+    fs, f0, n = 1000.0, 37.0, 8192
+    y = 1e-3 * np.sin(2 * np.pi * f0 * np.arange(n) / fs)
+    t_log = np.arange(n) // 3 * 3e-3 + np.arange(n) % 3 * 1e-4  # arrivals: three samples per 3 ms, bunched
+    data = SessionData(bag=Path("late"), laser_displacement_m={"tip_le": Series(t_log, y)},
+                       laser_sample_rate_hz={"tip_le": fs})
+    psd = tip_psd(data, "tip_le")
+    assert psd is not None
+    f, p, _ = psd
+    df = float(f[1] - f[0])
+    assert abs(float(f[np.argmax(p)]) - f0) <= df, (float(f[np.argmax(p)]), df)
+    assert float(f[-1]) == pytest.approx(fs / 2)
+
+
 def test_loop_timing_points_are_the_diagnostics_values(failure):
     bag, fig = failure
     t0 = bag[""][0][0]

@@ -55,6 +55,7 @@ def test_bag_of_a_wall_clock_session_reads_replays_and_reports(session_bag: tupl
     counted: dict[str, int] = {}
     deploy_stamps: list[float] = []
     laser_lag: list[tuple[float, float]] = []  # (header stamp, recorder's receive time - stamp) [s]
+    laser_ns: list[int] = []  # header stamps [ns], exact
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         for conn, log_ns, raw in reader.messages():
             counted[conn.topic] = counted.get(conn.topic, 0) + 1
@@ -62,6 +63,7 @@ def test_bag_of_a_wall_clock_session_reads_replays_and_reports(session_bag: tupl
                 st = reader.deserialize(raw, conn.msgtype).header.stamp
                 stamp = st.sec + 1e-9 * st.nanosec
                 laser_lag.append((stamp, log_ns * 1e-9 - stamp))
+                laser_ns.append(st.sec * 1_000_000_000 + st.nanosec)
             if conn.topic == "/stopper/command":
                 m = reader.deserialize(raw, conn.msgtype)
                 if float(m.position[0]) == 1.0:
@@ -104,10 +106,11 @@ def test_bag_of_a_wall_clock_session_reads_replays_and_reports(session_bag: tupl
     from wingtunnel.report.data import load_session
     from wingtunnel.report.figure import tip_psd
 
-    laser_hz = 1.0 / float(np.median(np.diff(np.unique([st for st, _ in laser_lag]))))
+    laser_hz = 1e9 / float(np.median(np.diff(np.unique(np.array(laser_ns, dtype=np.int64)))))
     data = load_session(bag, resolve_model=False)
-    for sensor, series in data.laser_displacement_m.items():
-        report_hz = 1.0 / float(np.median(np.diff(series.t_s)))
-        assert abs(report_hz / laser_hz - 1.0) < 0.05, (sensor, report_hz, laser_hz)
+    for sensor in data.laser_displacement_m:
+        # not the log times' median step: on a busy machine they come in bursts (seen: 1091 Hz for the 1 kHz
+        # lasers, rclpy session, whole suite with Jazzy, nineteenth session); the stamps are the samples' own
+        assert abs(data.laser_sample_rate_hz[sensor] / laser_hz - 1.0) < 1e-6, (sensor, laser_hz)
         psd = tip_psd(data, sensor)
         assert psd is not None and abs(psd[0][-1] / (laser_hz / 2) - 1.0) < 0.05, (sensor, psd and psd[0][-1])

@@ -98,6 +98,10 @@ class SessionData:
     laser_displacement_m
         Per sensor: ``range - (min_range + max_range) / 2`` (the displacement convention of the sensors
         and the safety supervisor); out-of-range readings (+/-inf) become NaN.
+    laser_sample_rate_hz
+        Per sensor: the rate it was sampled at, from its header stamps (1 / the median step between distinct
+        stamps). The PSD and the spectrogram use it: log times come in bursts when the plant or the recorder
+        ran late (seen: log times whose median step gave 1091 Hz for a 1 kHz laser, on a busy machine).
     commands, actuators
         ``/wing/command`` and ``/wing/actuators`` positions per joint name (V for piezos, rad for the flap).
     command_latency_s
@@ -127,6 +131,7 @@ class SessionData:
     airspeed_m_s: Series = field(default_factory=Series)
     speed_request_m_s: Series = field(default_factory=Series)
     laser_displacement_m: dict[str, Series] = field(default_factory=dict)
+    laser_sample_rate_hz: dict[str, float] = field(default_factory=dict)
     commands: dict[str, Series] = field(default_factory=dict)
     actuators: dict[str, Series] = field(default_factory=dict)
     command_latency_s: Series = field(default_factory=Series)
@@ -154,6 +159,12 @@ def range_displacement_m(range_m: float, min_range_m: float, max_range_m: float)
     if not math.isfinite(range_m):
         return math.nan
     return float(range_m) - 0.5 * (float(min_range_m) + float(max_range_m))
+
+
+def _stamp_rate_hz(stamps_ns: list[int]) -> float:
+    """1 / the median step between distinct stamps (NaN with fewer than two)."""
+    steps = np.diff(np.unique(np.asarray(stamps_ns, dtype=np.int64))).astype(np.float64)  # exact ns steps
+    return 1e9 / float(np.median(steps)) if steps.size else math.nan
 
 
 def _stamp_ns(msg: Any) -> int:
@@ -278,6 +289,7 @@ def load_session(bag: Path | str, *, resolve_model: bool = True) -> SessionData:
     wanted = [t for t in topics if t in READ_TOPICS_FIXED or t.startswith(LASER_PREFIX)]
     airspeed, request, latency, stop_pos, stop_cmd = _Acc(), _Acc(), _Acc(), _Acc(), _Acc()
     lasers: dict[str, _Acc] = {}
+    laser_stamps: dict[str, list[int]] = {}
     commands: dict[str, _Acc] = {}
     actuators: dict[str, _Acc] = {}
     loops: dict[str, tuple[list[float], dict[str, list[float]]]] = {}
@@ -294,6 +306,7 @@ def load_session(bag: Path | str, *, resolve_model: bool = True) -> SessionData:
                 sensor = topic[len(LASER_PREFIX):]
                 lasers.setdefault(sensor, _Acc()).add(
                     t, range_displacement_m(msg.range, msg.min_range, msg.max_range))
+                laser_stamps.setdefault(sensor, []).append(_stamp_ns(msg))
             elif topic == "/tunnel/airspeed":
                 airspeed.add(t, float(msg.twist.linear.x))
             elif topic == "/tunnel/speed_request":
@@ -348,6 +361,7 @@ def load_session(bag: Path | str, *, resolve_model: bool = True) -> SessionData:
     data.airspeed_m_s = airspeed.series()
     data.speed_request_m_s = request.series()
     data.laser_displacement_m = {s: a.series() for s, a in lasers.items()}
+    data.laser_sample_rate_hz = {s: _stamp_rate_hz(st) for s, st in laser_stamps.items()}
     order = {n: i for i, n in enumerate(COMMAND_NAMES)}
     data.commands = {n: commands[n].series() for n in sorted(commands, key=lambda n: order.get(n, 99))}
     data.actuators = {n: actuators[n].series() for n in sorted(actuators, key=lambda n: order.get(n, 99))}

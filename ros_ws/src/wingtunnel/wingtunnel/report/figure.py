@@ -82,6 +82,13 @@ def _sample_rate_hz(t_s: np.ndarray) -> float:
     return 1.0 / dt if dt > 0 else math.nan
 
 
+def _laser_rate_hz(data: SessionData, sensor: str, t_s: np.ndarray) -> float:
+    """The laser's sampling rate: from its header stamps (``laser_sample_rate_hz``), else from the log
+    times ``t_s``, which come in bursts when a session ran late."""
+    fs = data.laser_sample_rate_hz.get(sensor, math.nan)
+    return fs if math.isfinite(fs) and fs > 0 else _sample_rate_hz(t_s)
+
+
 def _psd_window(data: SessionData, sensor: str) -> tuple[np.ndarray, np.ndarray, str]:
     """Samples of ``sensor`` for the PSD: the stowed part before a deploy when long enough."""
     s = data.laser_displacement_m[sensor]
@@ -104,7 +111,7 @@ def tip_psd(data: SessionData, sensor: str) -> tuple[np.ndarray, np.ndarray, str
     if sensor not in data.laser_displacement_m:
         return None
     t, y, label = _psd_window(data, sensor)
-    fs = _sample_rate_hz(t)
+    fs = _laser_rate_hz(data, sensor, t)
     if y.size < MIN_PSD_SAMPLES or not math.isfinite(fs):
         return None
     nperseg = int(min(y.size, max(MIN_PSD_SAMPLES, 2 ** int(math.log2(max(fs, 1.0))))))  # ~0.5 s
@@ -358,7 +365,7 @@ def _spectrogram(ax: Axes, data: SessionData) -> None:
     s = data.laser_displacement_m[tips[0]]
     ok = np.isfinite(s.values)
     t, y = s.t_s[ok], s.values[ok]
-    fs = _sample_rate_hz(t)
+    fs = _laser_rate_hz(data, tips[0], t)
     if y.size < 2 * MIN_PSD_SAMPLES or not math.isfinite(fs):
         return _no_data(ax, f"{tips[0]}: too few samples")
     nperseg = int(min(max(MIN_PSD_SAMPLES, 2 ** int(math.log2(max(fs / 2, 1.0)))), y.size // 4))
