@@ -203,3 +203,18 @@ def test_an_outsiders_commands_do_not_feed_the_stopper_controller_watchdog() -> 
     assert 0.5 + timeout_s <= s["deploy_t_ns"] * 1e-9 <= 0.5 + timeout_s + 0.01
     assert s["commands_rejected"] >= 70 and plant.counts["commands_rejected"] >= 70  # both rejected them
     assert s["commands_received"] == ctl.commands  # every controller command, none of the outsider's
+
+
+def test_lasers_that_never_deliver_in_a_run_deploy_on_sensor_timeout() -> None:
+    """The stopper's watchdog tick used to start with the first laser reading: lasers that never delivered
+    left the supervisor unstepped, so no trigger of any kind could fire (found in review: a wing above
+    flutter diverged unchecked). The plant's first airspeed (its run has started) now starts it too."""
+    be, plant, _, stop = _inproc_nodes()
+    plant._laser_out = [(lambda msg: None, *rest) for _, *rest in plant._laser_out]  # lasers dead from the start
+    be.spin(1_000_000_000)
+    s = stop.close()
+    assert stop.readings == 0
+    assert s["deployed"] and s["cause"] == "sensor_timeout", s["events"]
+    sw = stop.sup.sensor_watchdog
+    window_s = (sw.grace_ns + sw.timeout_ns) * 1e-9
+    assert window_s <= s["deploy_t_ns"] * 1e-9 <= window_s + 0.01  # grace + timeout after the run's start

@@ -73,3 +73,18 @@ def test_a_nodes_own_backend_on_an_inproc_session_is_a_one_line_error(
     assert main(["session", str(f), "--backend", "inproc"]) == 2
     err = capsys.readouterr().err.strip()
     assert "session.dds.stopper_backend" in err and "inproc" in err and "\n" not in err
+
+
+def test_a_monitored_sensor_the_plant_does_not_publish_is_refused_naming_it() -> None:
+    """A typo in stopper.monitored_sensors used to be accepted: the stopper then watched a laser that never
+    delivered, and never stepped (review)."""
+    from wingtunnel.config.session import validate_session
+
+    cfg = validate_session({"sensors": [{"name": "tip_le"}, {"name": "tip_te"}],
+                            "stopper": {"monitored_sensors": ["tip_lee"]}})
+    with pytest.raises(ConfigError, match=r"session.stopper.monitored_sensors: unknown sensor 'tip_lee'"):
+        node_parameters(cfg)
+    cfg = validate_session({"stopper": {"monitored_sensors": ["tip_te"]}})  # the model's lasers
+    with pytest.raises(ConfigError, match=r"unknown sensor 'tip_te'; the plant publishes mid_le"):
+        node_parameters(cfg, sensors=["mid_le"])
+    assert node_parameters(cfg, sensors=["tip_te", "mid_le"])["stopper"]["monitored_sensors"] == ["tip_te"]

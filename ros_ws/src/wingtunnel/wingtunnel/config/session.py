@@ -23,6 +23,7 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.nodes import controller as controller_node
 from wingtunnel.nodes import plant_sim as plant_node
 from wingtunnel.nodes import stopper as stopper_node
+from wingtunnel.nodes.models import check_monitored
 
 __all__ = ["BUILTIN_SESSION", "SESSION_SCHEMA", "load_session", "node_parameters", "validate_session"]
 
@@ -266,6 +267,7 @@ def node_parameters(cfg: dict[str, Any], sensors: list[str] | None = None) -> di
     if not cfg["controller"]["enabled"]:
         controller["mode"] = "off"
     controller["schedule_airspeeds_m_s"] = controller["schedule_airspeeds_m_s"] or _schedule_grid(a)
+    check_monitored(cfg["stopper"]["monitored_sensors"], names, "session.stopper.monitored_sensors")
     for name, params in out.items():
         validate(params, _NODES[name].PARAMETERS, name)  # the translation must satisfy the node schemas
     return out

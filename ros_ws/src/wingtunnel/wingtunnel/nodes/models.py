@@ -15,7 +15,7 @@ from typing import Any
 from wingtunnel.errors import ConfigError
 from wingtunnel.model.base import AeroelasticModel
 
-__all__ = ["laser_names", "load_node_model", "published_lasers", "waking_sensor"]
+__all__ = ["check_monitored", "laser_names", "load_node_model", "published_lasers", "waking_sensor"]
 
 
 _CACHE: dict[str, AeroelasticModel] = {}
@@ -88,6 +88,21 @@ def waking_sensor(used: Sequence[str], published: Sequence[str]) -> str | None:
     if len(used) < 2 or any(u not in published for u in used):
         return None
     return max(used, key=list(published).index)
+
+
+def check_monitored(monitored: Sequence[str], published: Sequence[str], where: str) -> None:
+    """Refuse monitored sensors the plant does not publish (``published`` empty: not known, not checked).
+
+    A stopper watching a laser that never delivers is never stepped: no trigger of any kind would fire.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the first unknown sensor and the plant's lasers.
+    """
+    for name in monitored:
+        if published and name not in published:
+            raise ConfigError(f"{where}: unknown sensor {name!r}; the plant publishes " + ", ".join(published))
 
 
 def published_lasers(params: Mapping[str, Any]) -> list[str]:

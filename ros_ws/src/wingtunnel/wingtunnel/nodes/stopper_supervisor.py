@@ -12,8 +12,9 @@ set is complete: a lost sample, or a watchdog tick or manual deploy that took pa
 everything that arrived since the previous step — as
 :func:`wingtunnel.safety.harness.run_case` (and so ``safety-batch``) steps it. A timer every
 ``tick_period_s``, kicked by every step, steps it when no step came for a period, so its watchdogs expire on
-time even when the lasers stop — from the first laser sample on, so that processes starting in any order do
-not look like a sensor dropout — until the plant reports ``finished`` in its ``/diagnostics`` (the end of
+time even when the lasers stop — from the first laser sample or the plant's first airspeed on (lasers
+that never deliver in a run are a sensor timeout), so that processes starting in any order do not look
+like a sensor dropout — until the plant reports ``finished`` in its ``/diagnostics`` (the end of
 the simulated run): from then on the supervisor is no longer stepped, so that the plant process exiting is
 not taken for a sensor dropout (a deploy after the run would be reported as the session's). The
 configuration is :func:`wingtunnel.safety.harness.model_safety_config` of the node's model (stowed flutter
@@ -31,7 +32,13 @@ import numpy as np
 
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes.commands import command_values, input_index
-from wingtunnel.nodes.models import laser_names, load_node_model, published_lasers, waking_sensor
+from wingtunnel.nodes.models import (
+    check_monitored,
+    laser_names,
+    load_node_model,
+    published_lasers,
+    waking_sensor,
+)
 from wingtunnel.nodes.stopper import StopperPorts, effective_displacement
 from wingtunnel.nodes.timing import LoopTimer, timer_lateness_ns
 from wingtunnel.transport.port import Node
@@ -74,6 +81,8 @@ class SupervisorStopperNode:
             or list(params["sensors"])
             or laser_names(params["model"], params["model_overrides"])
         )
+        # a monitored sensor the plant does not publish would never step the supervisor: no trigger at all
+        check_monitored(params["monitored_sensors"], published_lasers(params), f"{node.name}.monitored_sensors")
         self.sup = Supervisor(supervisor_config(params, sensors))
         self.sensors = list(self.sup.sensors)
         # inputs since the previous step (fixed buffers)
@@ -293,10 +302,11 @@ class SupervisorStopperNode:
 
     def _on_watchdog(self) -> None:
         """No step for a tick (the lasers stopped, or have not started): step so the watchdogs expire on
-        time. The session starts with the first laser sample (nodes start in any order) and ends with the
+        time. The session starts with the first laser sample or the plant's first airspeed (its run has
+        started: lasers that never deliver are a sensor timeout; nodes start in any order) and ends with the
         plant's run."""
         now = self.node.now_ns()
-        if self.readings and not self.run_over and now - self._last_step_ns >= self._tick_ns:
+        if (self.readings or self._run_started) and not self.run_over and now - self._last_step_ns >= self._tick_ns:
             self._step(self._now_s())
 
     def _on_state_timer(self) -> None:
