@@ -43,6 +43,22 @@ def test_controller_watchdog_not_armed_without_commands_and_disarmed_when_off() 
     assert not sup2.deploy
 
 
+def test_an_off_controllers_commands_do_not_rearm_the_watchdog() -> None:
+    """A controller in mode off still sends (zero) commands; each used to re-arm the watchdog its status had
+    disarmed, so an off controller that stopped deployed the stopper on controller_timeout (review)."""
+    sup = Supervisor({"sensors": ["tip"]})
+    for k in range(2000):
+        # off from the start (its status once a second), zero commands every 2 ms until 0.5 s, then none
+        sup.step(k * MS, laser_m=[0.0], command=k % 2 == 0 and k < 500,
+                 controller_on=False if k % 1000 == 0 else None)
+    assert not sup.deploy and not sup.controller_watchdog.armed, sup.event_dicts()
+    sup2 = Supervisor({"sensors": ["tip"]})
+    for k in range(2000):  # switched on at 0.2 s (its status says so): its commands arm the watchdog again
+        on = False if k == 0 else True if k == 200 else None
+        sup2.step(k * MS, laser_m=[0.0], command=k % 2 == 0 and k < 500, controller_on=on)
+    assert _first(sup2, "deploy", "controller_timeout") == pytest.approx((498 + 100 + 1) * MS, abs=1e-12)
+
+
 def test_controller_timeout_fault_reaction() -> None:
     sup = Supervisor({"sensors": ["tip"], "controller_watchdog": {"reaction": "fault", "timeout_s": 0.05}})
     for k in range(1000):

@@ -283,7 +283,9 @@ class Supervisor:
                 self.controller_watchdog.disarm()
         if controller_healthy is not None:
             self.controller_healthy = bool(controller_healthy)
-        if command:
+        if command and self.controller_on is not False:
+            # an off controller's (zero) commands do not re-arm the watchdog it disarmed: it may stop
+            # sending them without the wing losing anything
             arrived = t_ns if command_t_s is None else min(t_ns, round(command_t_s * 1e9))
             self.controller_watchdog.command(arrived)
 
