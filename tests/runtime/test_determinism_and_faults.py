@@ -218,3 +218,56 @@ def test_lasers_that_never_deliver_in_a_run_deploy_on_sensor_timeout() -> None:
     sw = stop.sup.sensor_watchdog
     window_s = (sw.grace_ns + sw.timeout_ns) * 1e-9
     assert window_s <= s["deploy_t_ns"] * 1e-9 <= window_s + 0.01  # grace + timeout after the run's start
+
+
+def _fault_only_nodes() -> tuple[InprocBackend, Any, Any]:
+    """The toy session below flutter with the sensor watchdog's reaction ``fault`` (speed-down, no deploy)."""
+    be = InprocBackend()
+    cfg = toy_session(V_TEST - 3.0, duration_s=3.0, gust_rms_rad=0.001)
+    from wingtunnel.config.session import node_parameters
+
+    params = node_parameters(cfg)
+    params["stopper"]["safety"] = {"sensor_watchdog": {"reaction": "fault"}}
+    objs = []
+    for name, mod in (("plant_sim", plant_sim), ("controller", controller), ("stopper", stopper)):
+        node = be.create_node(mod.NODE_NAME, parameters=params[name])
+        objs.append(mod.setup(node, node.declare_parameters(mod.PARAMETERS)))
+    be.spin(300_000_000)
+    plant, stop = objs[0], objs[2]
+    plant.sim.lasers[0].set_fault(True)  # NaN for 200 ms: sensor_invalid -> fault (speed-down only)
+    be.spin(500_000_000)
+    plant.sim.lasers[0].set_fault(False)
+    be.spin(600_000_000)
+    assert stop.sup.state == "fault" and not stop.sup.deploy and plant.counts["speed_requests"] == 1
+    return be, plant, stop
+
+
+def test_a_deploy_after_a_fault_only_reaction_is_supervised_and_cannot_be_reset_mid_travel() -> None:
+    """A deploy commanded in the fault state used to leave the state at fault: no deploying/deployed events,
+    no stopper timeout, and a reset was accepted while the mass travelled (it went back; review)."""
+    be, plant, stop = _fault_only_nodes()
+    req = msg_class("std_srvs/srv/Trigger_Request")(structure_needs_at_least_one_member=0)
+    assert be.call_service("/stopper/deploy", req).success
+    be.spin(620_000_000)
+    assert 0.0 < plant.sim.stopper_position < 1.0  # travelling
+    busy = be.call_service("/stopper/reset", req)
+    assert not busy.success and "deploy in progress" in busy.message
+    be.spin(900_000_000)
+    assert plant.sim.stopper_position == pytest.approx(1.0)
+    kinds = [(e["kind"], e["cause"]) for e in stop.sup.event_dicts() if e["kind"].startswith("deploy")]
+    assert kinds == [("deploy", "manual"), ("deploying", "manual"), ("deployed", "manual")], kinds
+    assert stop.sup.cause == "manual" and stop.sup.machine.fault_cause == "sensor_invalid"
+    assert dict(stop.sup.status_values())["fault_cause"] == "sensor_invalid"
+
+
+def test_an_accepted_reset_after_a_fault_only_speed_down_rearms_the_speed_down() -> None:
+    """After a fault's speed-down and an accepted reset, the next deploy did not ask the tunnel to slow down
+    (the node's sent-flag was cleared only when a deploy was retracted; review)."""
+    be, plant, stop = _fault_only_nodes()
+    req = msg_class("std_srvs/srv/Trigger_Request")(structure_needs_at_least_one_member=0)
+    ok = be.call_service("/stopper/reset", req)
+    assert ok.success, ok.message
+    be.spin(800_000_000)
+    assert be.call_service("/stopper/deploy", req).success
+    be.spin(1_000_000_000)
+    assert plant.counts["speed_requests"] == 2

@@ -191,8 +191,14 @@ def test_fault_reaction_then_deploy_trigger_still_deploys() -> None:
     sup.step(0.05, laser_m=None)  # dropout -> fault
     assert sup.state == "fault" and not sup.deploy
     sup.step(0.051, laser_m=[0.05])
-    assert sup.deploy and sup.state == "fault"
+    # the deploy is supervised like one from armed (it used to stay in fault, unsupervised); the fault's
+    # cause is kept
+    assert sup.deploy and sup.state == "triggered" and sup.cause == "displacement_limit"
+    assert sup.machine.fault_cause == "sensor_timeout"
     assert [k for k, _ in _kinds(sup)] == ["trigger", "fault", "trigger", "deploy"]
+    sup.step(0.06, stopper_position=0.5)
+    sup.step(0.07, stopper_position=1.0)
+    assert sup.state == "deployed"
 
 
 def test_schema_errors_are_one_line_and_name_the_key() -> None:

@@ -49,7 +49,7 @@ def _payloads(state_names: Sequence[str], sensors: Sequence[str]) -> dict[str, b
     msgs["/tunnel/gust"] = mk.joint_state(t, ("gust_aoa",), (0.001,))
     msgs["/stopper/state"] = mk.joint_state(t, ("stopper_position",), (0.0,))
     msgs["/stopper/command"] = mk.joint_state(t, ("stopper_deploy",), (0.0,))
-    values = {f"key_{i:02d}": f"{i * 1.2345:.5g}" for i in range(10)}
+    values = {f"key_{i:02d}": f"{i * 1.2345:.5g}" for i in range(11)}  # Supervisor.status_values
     msgs["/safety/state"] = mk.diagnostic_array(
         t, [mk.diagnostic_status("stopper: safety", values, hardware_id="stopper")])
     values = {f"key_{i:02d}": f"{i * 1.2345:.5g}" for i in range(40)}

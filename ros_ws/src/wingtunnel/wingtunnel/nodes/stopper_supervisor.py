@@ -267,6 +267,9 @@ class SupervisorStopperNode:
         accepted = any(e.kind == "reset" for e in out.new_events)
         response.success = accepted
         if accepted:
+            # re-arm the speed-down after any accepted reset, a fault-only one included (it left the flag
+            # set: the next deploy did not ask the tunnel to slow down)
+            self._speed_sent = False
             response.message = "reset: armed"
         elif refused is not None:
             response.message = f"reset refused: {refused.detail} ({refused.cause})"

@@ -6,10 +6,13 @@
       |                            |                             |                           |
       |                            +------ no motion / not at end within deploy_timeout_s -----> FAULT
       +--trigger(fault)-------------------------------------------------------------------------> FAULT
+    FAULT (no deploy yet) --trigger(deploy)--> TRIGGERED (the fault cause is kept in fault_cause)
     DEPLOYED / FAULT --reset (refused while a trigger condition holds)--> ARMED
 
 The deploy command is latched from TRIGGERED on, through FAULT, until an accepted reset. A reset is refused
-while the deploy is in progress (TRIGGERED, DEPLOYING) or while any trigger condition still holds. Every
+while the deploy is in progress (TRIGGERED, DEPLOYING) or while any trigger condition still holds. A deploy
+that follows a fault-only reaction is supervised like any other (before, the state stayed FAULT: no
+deploying/deployed events, no stopper timeout, and a reset was accepted while the mass travelled). Every
 change is an :class:`Event`.
 """
 
@@ -81,7 +84,7 @@ class SafetyStateMachine:
             self.deploy = True
             self.speed_down = True
             self.deploy_t_ns = t_ns
-            if self.state == ARMED:
+            if self.state in (ARMED, FAULT):  # a deploy after a fault-only reaction is supervised too
                 self.state = TRIGGERED
                 self.cause = cause
             self._emit(t_ns, "deploy", cause, detail)

@@ -205,6 +205,7 @@ class Supervisor:
         return [
             ("state", self.state),
             ("cause", self.cause or ""),
+            ("fault_cause", self.machine.fault_cause or ""),
             ("deploy", str(self.deploy).lower()),
             ("speed_down", str(self.machine.speed_down).lower()),
             ("holding", ",".join(self.holding_causes())),
