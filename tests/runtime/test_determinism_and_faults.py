@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import toy
 from rosbags.highlevel import AnyReader
@@ -210,7 +211,7 @@ def test_lasers_that_never_deliver_in_a_run_deploy_on_sensor_timeout() -> None:
     left the supervisor unstepped, so no trigger of any kind could fire (found in review: a wing above
     flutter diverged unchecked). The plant's first airspeed (its run has started) now starts it too."""
     be, plant, _, stop = _inproc_nodes()
-    plant._laser_out = [(lambda msg: None, *rest) for _, *rest in plant._laser_out]  # lasers dead from the start
+    plant._laser_out = [(lambda msg: None, *rest) for _, *rest in plant._laser_out]  # dead from the start
     be.spin(1_000_000_000)
     s = stop.close()
     assert stop.readings == 0
@@ -263,7 +264,7 @@ def test_a_deploy_after_a_fault_only_reaction_is_supervised_and_cannot_be_reset_
 def test_an_accepted_reset_after_a_fault_only_speed_down_rearms_the_speed_down() -> None:
     """After a fault's speed-down and an accepted reset, the next deploy did not ask the tunnel to slow down
     (the node's sent-flag was cleared only when a deploy was retracted; review)."""
-    be, plant, stop = _fault_only_nodes()
+    be, plant, _ = _fault_only_nodes()
     req = msg_class("std_srvs/srv/Trigger_Request")(structure_needs_at_least_one_member=0)
     ok = be.call_service("/stopper/reset", req)
     assert ok.success, ok.message
@@ -271,3 +272,41 @@ def test_an_accepted_reset_after_a_fault_only_speed_down_rearms_the_speed_down()
     assert be.call_service("/stopper/deploy", req).success
     be.spin(1_000_000_000)
     assert plant.counts["speed_requests"] == 2
+
+
+def _growing_tip(sup: Any, fs_hz: float, onset_s: float = 22.0) -> float | None:
+    """Feed a 7 Hz, 1 mm oscillation that starts growing at 2 1/s at ``onset_s``, sampled at ``fs_hz``;
+    the deploy time after the onset (growth), or ``None``."""
+    rng = np.random.default_rng(1)
+    for k in range(1, int((onset_s + 3.0) * fs_hz)):
+        t = k / fs_hz
+        a = 1e-3 * (math.exp(2.0 * (t - onset_s)) if t > onset_s else 1.0)
+        x = a * math.sin(2 * math.pi * 7.0 * t) + 1e-5 * rng.standard_normal()
+        out = sup.step(t, laser_m=[x], laser_t_s=[t], command=True)
+        if out.deploy:
+            assert out.cause == "growth"
+            return t - onset_s
+    return None
+
+
+@pytest.mark.parametrize("period_ms", [1, 5, 10])
+def test_the_stoppers_supervisor_takes_the_plants_laser_rate_and_stopper_travel(period_ms: int) -> None:
+    """The stopper's supervisor kept its 1 kHz default whatever the plant's sensor_period_ns: at 100 Hz
+    every sample looked like a gap and the growth trigger never updated (review; the 10 ms case never
+    deployed). Its deploy timeout ignored the session's stopper travel_time_s (a 0.6 s stopper faulted on
+    stopper_timeout at 0.5 s)."""
+    from wingtunnel.config.session import node_parameters
+
+    cfg = toy_session(V_TEST)
+    cfg["plant"]["sensor_period_ns"] = period_ms * 1_000_000
+    cfg["stopper"].update(travel_time_s=0.6, monitored_sensors=["tip_le"])
+    params = node_parameters(cfg)["stopper"]
+    params["safety"] = {"displacement": {"enabled": False}, "sensor_watchdog": {"enabled": False},
+                        "growth": {"band_min_hz": 3.3, "band_max_hz": 13.2}}
+    node = InprocBackend().create_node(stopper.NODE_NAME, parameters=params)
+    st = stopper.setup(node, node.declare_parameters(stopper.PARAMETERS))
+    assert st.sup.sample_rate_hz == pytest.approx(1000.0 / period_ms)
+    machine = st.sup.machine
+    assert machine.travel_ns == 600_000_000 and machine.deploy_timeout_ns == 3_000_000_000
+    late = _growing_tip(st.sup, 1000.0 / period_ms)
+    assert late is not None and 0.0 < late < 1.5, late

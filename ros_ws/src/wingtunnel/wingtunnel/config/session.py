@@ -268,6 +268,8 @@ def node_parameters(cfg: dict[str, Any], sensors: list[str] | None = None) -> di
         controller["mode"] = "off"
     controller["schedule_airspeeds_m_s"] = controller["schedule_airspeeds_m_s"] or _schedule_grid(a)
     check_monitored(cfg["stopper"]["monitored_sensors"], names, "session.stopper.monitored_sensors")
+    for key in ("sensor_period_ns", "stopper_travel_time_s"):  # the plant's, for the stopper's supervisor
+        stopper[key] = plant[key]
     for name, params in out.items():
         validate(params, _NODES[name].PARAMETERS, name)  # the translation must satisfy the node schemas
     return out

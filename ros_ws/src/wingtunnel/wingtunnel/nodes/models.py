@@ -102,7 +102,8 @@ def check_monitored(monitored: Sequence[str], published: Sequence[str], where: s
     """
     for name in monitored:
         if published and name not in published:
-            raise ConfigError(f"{where}: unknown sensor {name!r}; the plant publishes " + ", ".join(published))
+            known = ", ".join(published)
+            raise ConfigError(f"{where}: unknown sensor {name!r}; the plant publishes {known}")
 
 
 def published_lasers(params: Mapping[str, Any]) -> list[str]:

@@ -25,6 +25,7 @@ from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
 from wingtunnel.nodes.commands import command_values
 from wingtunnel.nodes.models import load_node_model
+from wingtunnel.nodes.plant_fields import SENSOR_PERIOD_NS, STOPPER_TRAVEL_TIME_S
 from wingtunnel.nodes.subscriber_gate import SubscriberGate
 from wingtunnel.nodes.timing import LoopTimer, Ring, timer_lateness_ns
 from wingtunnel.sim.actuators import ActuatorSpec
@@ -105,7 +106,7 @@ PARAMETERS: tuple[Field, ...] = (
     Field("model", str, "wing-baseline", doc="model config name / YAML path / module:function"),
     Field("model_overrides", dict, {}, doc="overrides for the model config"),
     Field("dt_ns", int, 500_000, ge=10_000, le=10_000_000, doc="internal integration step (ZOH)"),
-    Field("sensor_period_ns", int, 1_000_000, ge=100_000, le=100_000_000, doc="laser sample period"),
+    SENSOR_PERIOD_NS,
     Field(
         "slow_decimation",
         int,
@@ -149,7 +150,7 @@ PARAMETERS: tuple[Field, ...] = (
         doc="override of the flap servo command limit (null: the model's, 1 deg)",
     ),
     Field("flap_rate_rad_s", float, None, gt=0, nullable=True, doc="override of the flap command rate limit"),
-    Field("stopper_travel_time_s", float, 0.1, gt=0, le=10, doc="full stroke time of the stopper mass"),
+    STOPPER_TRAVEL_TIME_S,
     Field("airspeed_step_m_s", float, 0.25, gt=0, le=5, doc="airspeed grid of the model schedule"),
     Field("stopper_step", float, 0.02, gt=0, le=1, doc="stopper-position grid of the model schedule"),
     Field("coarse_airspeed_step_m_s", float, 1.0, gt=0, le=10, doc="airspeed grid during a speed-down ramp"),

@@ -16,6 +16,7 @@ from typing import Any
 from wingtunnel.config.schema import Field
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes import messages as mk
+from wingtunnel.nodes.plant_fields import SENSOR_PERIOD_NS, STOPPER_TRAVEL_TIME_S
 from wingtunnel.nodes.subscriber_gate import GATE_FIELDS, SubscriberGate
 from wingtunnel.safety.schema import validate_safety_config
 from wingtunnel.transport.port import Node
@@ -65,6 +66,9 @@ PARAMETERS: tuple[Field, ...] = (
         "displacement.persistence_samples)",
     ),
     Field("speed_down_target_m_s", float, 0.0, ge=0, le=200, doc="airspeed requested on deploy"),
+    # the plant's (a session copies them): the supervisor's laser sample rate, its stopper travel time
+    SENSOR_PERIOD_NS,
+    STOPPER_TRAVEL_TIME_S,
     Field(
         "logic",
         str,

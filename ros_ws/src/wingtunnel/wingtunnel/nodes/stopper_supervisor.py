@@ -66,6 +66,14 @@ def supervisor_config(params: dict[str, Any], sensors: list[str]) -> dict[str, A
     growth = cfg.setdefault("growth", {})
     growth["sensors"] = [s for s in growth.get("sensors", sensors) if s in sensors] or list(sensors)
     cfg.setdefault("speed_down", {})["target_airspeed_m_s"] = params["speed_down_target_m_s"]
+    # the plant's laser period and stopper travel (a supervisor at its 1 kHz default saw every sample of
+    # slower lasers as a gap, and the growth estimate never updated; its deploy timeout ignored a slower
+    # stopper): the decimation keeps the decimated rate near 200 Hz (5 at 1 kHz, the default)
+    fs = 1e9 / params["sensor_period_ns"]
+    cfg["sample_rate_hz"] = fs
+    growth["decimation"] = max(1, round(fs / 200.0))
+    travel = params["stopper_travel_time_s"]
+    cfg["stopper"] = {"travel_time_s": travel, "deploy_timeout_s": 5.0 * travel}
     return _merge(cfg, params["safety"])
 
 
@@ -82,7 +90,8 @@ class SupervisorStopperNode:
             or laser_names(params["model"], params["model_overrides"])
         )
         # a monitored sensor the plant does not publish would never step the supervisor: no trigger at all
-        check_monitored(params["monitored_sensors"], published_lasers(params), f"{node.name}.monitored_sensors")
+        where = f"{node.name}.monitored_sensors"
+        check_monitored(params["monitored_sensors"], published_lasers(params), where)
         self.sup = Supervisor(supervisor_config(params, sensors))
         self.sensors = list(self.sup.sensors)
         # inputs since the previous step (fixed buffers)
@@ -309,7 +318,8 @@ class SupervisorStopperNode:
         started: lasers that never deliver are a sensor timeout; nodes start in any order) and ends with the
         plant's run."""
         now = self.node.now_ns()
-        if (self.readings or self._run_started) and not self.run_over and now - self._last_step_ns >= self._tick_ns:
+        started = self.readings or self._run_started
+        if started and not self.run_over and now - self._last_step_ns >= self._tick_ns:
             self._step(self._now_s())
 
     def _on_state_timer(self) -> None:
