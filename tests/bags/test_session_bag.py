@@ -91,3 +91,22 @@ def test_ctrl_c_during_session_leaves_complete_bag(tmp_path: Path) -> None:
     with AnyReader([bag], default_typestore=JAZZY) as reader:
         n = sum(1 for _ in reader.messages())
     assert n == meta["message_count"] > 0
+
+
+def test_the_default_sessions_controller_and_stopper_replay_identically_and_write_nothing(
+        session: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    """`replay --nodes all` of a default (LQG) session's bag crashed: the controller was handed the
+    session's schedule_save_path, a temporary file gone after the session, and wrote to it (a file still
+    there was overwritten; review). The replayed commands must equal the recorded ones."""
+    from wingtunnel.bags.replay import replay_bag
+    from wingtunnel.errors import ConfigError
+
+    bag, _ = session
+    res = replay_bag(bag, ["stopper", "controller"])
+    stream = res.streams["/wing/command"]
+    assert stream["identical"] and stream["recorded"] > 200, stream
+    assert res.identical
+    with pytest.raises(ConfigError, match=r"--param stopper.bogus: the stopper node has no parameter"):
+        replay_bag(bag, ["stopper"], param_overrides={"stopper": {"bogus": 1}})
+    with pytest.raises(ConfigError, match=r"--param controller.rate_hz: 'controller' is not replayed"):
+        replay_bag(bag, ["stopper"], param_overrides={"controller": {"rate_hz": 123.0}})

@@ -344,6 +344,14 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
         raise ConfigError(f"--rate: expected a number > 0, got {rate}")
     if backend not in ("inproc", "dds"):
         raise ConfigError(f"--backend: expected inproc or dds, got {backend!r}")
+    for name, keys in (param_overrides or {}).items():  # a typo must not replay unchanged as "identical"
+        if name not in nodes:
+            raise ConfigError(f"--param {name}.{next(iter(keys), '')}: {name!r} is not replayed (--nodes "
+                              f"{', '.join(nodes)}); nodes that can be: {', '.join(sorted(REPLAYABLE_NODES))}")
+        known = {f.name for f in importlib.import_module(REPLAYABLE_NODES[name]).PARAMETERS}
+        for key in keys:
+            if key not in known:
+                raise ConfigError(f"--param {name}.{key}: the {name} node has no parameter {key!r}")
     reader = BagReader(bag)
     topics = reader.topics
     stats = reader.statistics
@@ -411,6 +419,10 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
                 source += f" ({key}: {old!r} was retired; replayed with {retired[old]!r})"
         if "wait_for_subscribers" in known:  # session wiring, not logic: no recorder here to wait for
             values["wait_for_subscribers"] = {}
+        if "schedule_save_path" in known and "schedule_save_path" not in overridden:
+            # the session's output (a temporary file, gone after the session): a replay writes nothing
+            # there (it failed on the missing directory, or overwrote a file that still existed)
+            values["schedule_save_path"] = ""
         parameters[name] = source
         tap = _TapNode(sim.create_node(mod.NODE_NAME), lambda *_: None)
         rp = _Replayed(name, tap, None, params_source=source)

@@ -16,7 +16,11 @@ def _param(text: str) -> tuple[str, str, object]:
         node, name = key.split(".", 1)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected NODE.KEY=VALUE, got {text!r}") from None
-    return node, name, yaml.safe_load(value)
+    try:
+        return node, name, yaml.safe_load(value)
+    except yaml.YAMLError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise argparse.ArgumentTypeError(f"{key}: not a YAML value ({first}): {value!r}") from None
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
