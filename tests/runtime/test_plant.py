@@ -79,3 +79,17 @@ def test_sensor_reading_is_standoff_plus_displacement() -> None:
         ),
     )
     assert far.read_lasers()[0] == math.inf  # beyond max_range (0.11 m): REP 117 +inf, not clipped
+
+
+def test_the_windows_limited_fraction_counts_only_the_windows_steps() -> None:
+    """An actuator at its limit in every step is limited in 100 % of the window's steps. A window started
+    after construction counted the limited steps from t = 0 over the window's steps only: 192 % in one
+    session's summary (review)."""
+    sim = PlantSimulator(Oscillator(), PlantOptions(profile=AirspeedProfile(airspeed_m_s=10.0),
+                                                    lasers=[LaserSpec("tip")]))
+    sim.window_start_ns = 500_000_000
+    sim.set_command(np.array([1e6]))  # far beyond the amplifier's limit: limited in every step
+    sim.advance_to(1_000_000_000)
+    w = sim.window()
+    assert w["steps"] == pytest.approx(0.5 / sim.dt_s, abs=1)
+    assert w["limited_fraction"] == pytest.approx(1.0)

@@ -63,6 +63,7 @@ class ActuatorBank:
         self._out = [0.0] * len(specs)
         self.saturations = 0
         self.limited_steps = 0  # steps in which a channel was at its limit or its rate limit
+        self.last_limited = False  # the latest step was one of them
 
     def set_command(self, values: NDArray[np.float64]) -> None:
         """New command vector (model input order); NaN entries are ignored (hold the previous command)."""
@@ -95,4 +96,5 @@ class ActuatorBank:
             self.saturations += 1
         if sat or lim_hit:
             self.limited_steps += 1
+        self.last_limited = sat or lim_hit
         return self.applied

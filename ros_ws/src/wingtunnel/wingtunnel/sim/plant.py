@@ -139,11 +139,25 @@ class PlantSimulator:
         self._laser_list = [int(r) for r in self._laser_rows]
         self.tip_max_abs_m = 0.0
         self._tip_sumsq = 0.0
-        self.window_start_ns = 0  # tip statistics of the window (window_tip_rms_m) from here on
+        self._window_start_ns = 0  # tip statistics of the window (window()) from here on
         self._win_tip_sumsq = 0.0
         self._win_steps = 0
         self._win_limited0: int | None = None
         self._update_outputs()
+
+    @property
+    def window_start_ns(self) -> int:
+        """Start of the statistics window (:meth:`window`); setting it restarts the window's sums."""
+        return self._window_start_ns
+
+    @window_start_ns.setter
+    def window_start_ns(self, t_ns: int) -> None:
+        # the sums restart: the outputs computed at construction (t = 0) had already opened a window at 0, so
+        # a later start counted the actuators' limited steps from t = 0 over the window's steps only (192 %)
+        self._window_start_ns = int(t_ns)
+        self._win_tip_sumsq = 0.0
+        self._win_steps = 0
+        self._win_limited0 = None
 
     # -- inputs from outside -------------------------------------------------------------------------------
     def set_command(self, values: FloatArray) -> None:
@@ -225,9 +239,10 @@ class PlantSimulator:
         self.tip_max_abs_m = mx
         if self._tip_list:
             self._tip_sumsq += ss / len(self._tip_list)
-            if self.t_ns >= self.window_start_ns:
-                if self._win_limited0 is None:
-                    self._win_limited0 = self.actuators.limited_steps
+            if self.t_ns >= self._window_start_ns:
+                if self._win_limited0 is None:  # the window's first output counts the step that led to it
+                    a = self.actuators
+                    self._win_limited0 = a.limited_steps - a.last_limited
                 self._win_tip_sumsq += ss / len(self._tip_list)
                 self._win_steps += 1
 
