@@ -231,3 +231,13 @@ def test_range_conversion_and_status_values() -> None:
     values = dict(sup.status_values())
     assert values["state"] == "triggered" and values["cause"] == "manual" and values["deploy"] == "true"
     assert sup.event_dicts()[1] == {"t_s": 0.0, "kind": "deploy", "cause": "manual"}
+
+
+@pytest.mark.parametrize(("target", "expected"), [(0.0, 0.0), (20.0, 20.0), (100.0, 57.0)])
+def test_a_speed_down_never_asks_for_more_than_the_measured_airspeed(target: float, expected: float) -> None:
+    """A speed-down target above the airspeed sped the tunnel up after a deploy (review: 71 m/s and a
+    257 mm tip with the stopper deployed); the request is the lower of the target and the airspeed."""
+    sup = Supervisor({"sensors": ["a"], "speed_down": {"target_airspeed_m_s": target}})
+    sup.step(0.0, laser_m=[0.0], airspeed_m_s=57.0)
+    out = sup.step(0.001, laser_m=[0.0], manual_deploy=True)
+    assert out.speed_down and out.speed_request_m_s == expected

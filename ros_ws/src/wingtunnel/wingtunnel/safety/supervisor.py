@@ -116,6 +116,7 @@ class Supervisor:
         self.machine = SafetyStateMachine(cfg["stopper"])
         self.controller_on: bool | None = None
         self.controller_healthy: bool | None = None
+        self._airspeed_m_s = math.nan  # the latest finite airspeed sample
         self._t_ns: int | None = None
         self._t0_ns: int | None = None
         self._controller_grace_ns = round(cfg["controller_watchdog"]["startup_grace_s"] * 1e9)
@@ -309,6 +310,8 @@ class Supervisor:
         # airspeed and the periodic checks
         ok = self.controller_ok(t_ns)
         if airspeed_m_s is not None:
+            if airspeed_m_s == airspeed_m_s:
+                self._airspeed_m_s = float(airspeed_m_s)
             self.airspeed.push(float(airspeed_m_s), ok)
         self.controller_watchdog.update(t_ns)
         ok = self.controller_ok(t_ns)
@@ -355,7 +358,14 @@ class Supervisor:
         out.t_s = t_s
         out.deploy = m.deploy
         out.speed_down = m.speed_down and self.speed_down_enabled
-        out.speed_request_m_s = self.target_airspeed_m_s if out.speed_down else None
+        if out.speed_down:
+            # a speed-down never asks for more than the airspeed last measured (a target above it sped the
+            # tunnel up after a deploy: 71 m/s and a 257 mm tip in a review's session)
+            v = self._airspeed_m_s
+            target = self.target_airspeed_m_s
+            out.speed_request_m_s = target if not v < target else v  # NaN (no airspeed yet): the target
+        else:
+            out.speed_request_m_s = None
         out.state = m.state
         out.cause = m.cause
         out.new_events = tuple(m.events[n_before:]) if len(m.events) > n_before else _NO_EVENTS
