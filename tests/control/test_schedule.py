@@ -89,3 +89,28 @@ def test_interpolation_rules(plant, sched) -> None:
     np.testing.assert_allclose(comp.matrices["K"], b.K, rtol=1e-12)
     # the interpolated compensator stabilises the plant between grid points
     assert closed_loop_spectral_radius(plant.state_space(7.0), mid) < 1.0
+
+
+def test_the_default_sessions_schedule_stabilises_the_wing_down_to_the_speed_down_target() -> None:
+    """A speed-down takes the tunnel below the grid made for the profile (50-65 m/s in the default session),
+    where the schedule clamps to its 50 m/s design. Stopper stowed (a fault's speed-down, or a reset while
+    the tunnel is slow), that design is unstable on the wing below ~27 m/s: the tip grew to 38 mm (review).
+    The session's grid now reaches down to the speed-down target; the interpolated compensator must keep the
+    closed loop stable at every airspeed down to the lowest design point, stowed and deployed."""
+    from wingtunnel.config.session import load_session, node_parameters
+    from wingtunnel.nodes.lqg_schedule import lqg_schedule
+    from wingtunnel.nodes.models import laser_names, load_node_model
+
+    cfg = load_session(None)
+    lasers = laser_names(cfg["model"], cfg["model_overrides"])
+    params = node_parameters(cfg, sensors=lasers)["controller"]
+    grid = params["schedule_airspeeds_m_s"]
+    assert grid[0] <= max(2.5, cfg["stopper"]["speed_down_target_m_s"]) and max(grid) >= 57.0
+    params.update(sensors=lasers, schedule_save_path="")
+    schedule = lqg_schedule(params).schedule
+    model = load_node_model(cfg["model"], cfg["model_overrides"])
+    for position in (0.0, 1.0):
+        for airspeed in np.arange(grid[0], 66.0, 1.5):
+            r = closed_loop_spectral_radius(model.state_space(float(airspeed), stopper_position=position),
+                                            schedule.design_at(float(airspeed), position))
+            assert r < 1.0, (airspeed, position, r)

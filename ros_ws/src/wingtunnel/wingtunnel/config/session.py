@@ -23,6 +23,7 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.nodes import controller as controller_node
 from wingtunnel.nodes import plant_sim as plant_node
 from wingtunnel.nodes import stopper as stopper_node
+from wingtunnel.nodes.lqg_schedule import extend_down
 from wingtunnel.nodes.models import check_monitored
 
 __all__ = ["BUILTIN_SESSION", "SESSION_SCHEMA", "load_session", "node_parameters", "validate_session"]
@@ -266,7 +267,11 @@ def node_parameters(cfg: dict[str, Any], sensors: list[str] | None = None) -> di
             out[node][param] = copy.deepcopy(cfg[section][key])
     if not cfg["controller"]["enabled"]:
         controller["mode"] = "off"
-    controller["schedule_airspeeds_m_s"] = controller["schedule_airspeeds_m_s"] or _schedule_grid(a)
+    if not controller["schedule_airspeeds_m_s"]:
+        grid = _schedule_grid(a)
+        if cfg["stopper"]["enabled"]:  # a speed-down goes below the profile: designs down to its target
+            grid = extend_down(grid, cfg["stopper"]["speed_down_target_m_s"])
+        controller["schedule_airspeeds_m_s"] = grid
     check_monitored(cfg["stopper"]["monitored_sensors"], names, "session.stopper.monitored_sensors")
     for key in ("sensor_period_ns", "stopper_travel_time_s"):  # the plant's, for the stopper's supervisor
         stopper[key] = plant[key]

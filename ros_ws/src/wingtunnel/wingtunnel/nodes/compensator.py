@@ -39,7 +39,10 @@ class Schedule(Protocol):
 
     def compensator(self) -> Compensator: ...
 
-    def update(self, comp: Compensator, airspeed_m_s: float, stopper_position: float) -> None: ...
+    def update(self, comp: Compensator, airspeed_m_s: float, stopper_position: float) -> bool | None:
+        """Re-interpolate ``comp``; ``False`` when the condition lies outside the schedule's grid (clamped),
+        ``None`` when the schedule cannot say."""
+        ...
 
 
 class ZeroCompensator:

@@ -140,6 +140,8 @@ class ControllerNode:
         self.stopper_deployed = False
         self.deploy_switches = 0
         self.schedule_updates = 0
+        self.schedule_in_range = True  # the latest interpolation lay inside the schedule's grid
+        self.out_of_schedule_updates = 0
         self._zero = ZeroCompensator(n_u)
         self.comp: Compensator = self._zero if params["mode"] == "off" else sched.compensator()
         self._sched_v = math.nan
@@ -286,9 +288,15 @@ class ControllerNode:
             return
         v, pos = self.airspeed_m_s, self.stopper_position
         if abs(v - self._sched_v) > 0.01 or abs(pos - self._sched_p) > 1e-3 or math.isnan(self._sched_v):
-            self.schedule.update(self.comp, v, pos)
+            inside = self.schedule.update(self.comp, v, pos) is not False  # None: the schedule cannot say
             self._sched_v, self._sched_p = v, pos
             self.schedule_updates += 1
+            if not inside:
+                self.out_of_schedule_updates += 1
+                if self.schedule_in_range:  # once per excursion: the compensator is clamped to the edge
+                    self.node.log("warn", f"airspeed {v:.3g} m/s outside the gain schedule's grid: its edge "
+                                  "design is used")
+            self.schedule_in_range = inside
 
     # -- the loop --------------------------------------------------------------------------------------
     def _on_timer(self) -> None:
@@ -380,6 +388,8 @@ class ControllerNode:
             {
                 "mode": self.p["mode"],
                 "schedule_updates": self.schedule_updates,
+                "schedule_in_range": self.schedule_in_range,
+                "out_of_schedule_updates": self.out_of_schedule_updates,
                 "deploy_switches": self.deploy_switches,
                 "commands": self.commands,
                 "no_sample_ticks": self.no_sample_ticks,

@@ -12,20 +12,47 @@ outputs equally; ``vibration`` weights only the first (bending) mode.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
 from wingtunnel.nodes.models import load_node_model
 
-__all__ = ["LqgSchedule", "lqg_schedule"]
+__all__ = ["LOWEST_DESIGN_M_S", "LOW_SPEED_SPACING_M_S", "LqgSchedule", "extend_down", "lqg_schedule"]
+
+
+#: Lowest design airspeed (the LQG design needs airspeed > 0) and the widest spacing of the points a grid gets
+#: below its profile's points (:func:`extend_down`).
+LOWEST_DESIGN_M_S = 2.5
+LOW_SPEED_SPACING_M_S = 10.0
+
+
+def extend_down(grid: Sequence[float], to_m_s: float = 0.0) -> list[float]:
+    """``grid`` with design points added below it, down to ``to_m_s`` (at least :data:`LOWEST_DESIGN_M_S`),
+    at most :data:`LOW_SPEED_SPACING_M_S` apart.
+
+    A speed-down takes the tunnel below a grid made for the profile, and the schedule clamps to its lowest
+    point there: the 50 m/s design of the default session, stopper stowed, is unstable on the wing below
+    27 m/s (its 21 Hz torsion mode; found in review). With points every <= 10 m/s down to 2.5 m/s the
+    interpolated compensator is stable at every airspeed from 1 to 65 m/s, stowed and deployed (checked at
+    1 m/s steps; the schedule's own midpoint check,
+    :func:`wingtunnel.control.autorho.check_schedule_stability`, refuses 15 m/s spacing there).
+    """
+    pts = sorted(float(v) for v in grid)
+    lo = max(LOWEST_DESIGN_M_S, float(to_m_s))
+    if not pts or pts[0] <= lo:
+        return pts
+    n = math.ceil((pts[0] - lo) / LOW_SPEED_SPACING_M_S - 1e-9)
+    step = (pts[0] - lo) / n
+    return [lo + step * i for i in range(n)] + pts
 
 
 def _grid(params: dict[str, Any]) -> list[float]:
     if params["schedule_airspeeds_m_s"]:
         return sorted(float(v) for v in params["schedule_airspeeds_m_s"])
     v0 = float(params["initial_airspeed_m_s"])
-    lo = max(2.5, v0 - 10.0)  # the LQG design needs airspeed > 0
-    return [lo + 2.5 * i for i in range(round((v0 + 10.0 - lo) / 2.5) + 1)]
+    lo = max(LOWEST_DESIGN_M_S, v0 - 10.0)
+    return extend_down([lo + 2.5 * i for i in range(round((v0 + 10.0 - lo) / 2.5) + 1)])
 
 
 class LqgSchedule:
@@ -42,8 +69,9 @@ class LqgSchedule:
     def compensator(self) -> Any:
         return self.schedule.compensator(self._v0, 0.0)
 
-    def update(self, comp: Any, airspeed_m_s: float, stopper_position: float) -> None:
-        self.schedule.interpolate_into(comp, airspeed_m_s, stopper_position)
+    def update(self, comp: Any, airspeed_m_s: float, stopper_position: float) -> bool:
+        """Interpolate into ``comp``; whether the point lies inside the schedule's grid (else clamped)."""
+        return bool(self.schedule.interpolate_into(comp, airspeed_m_s, stopper_position))
 
 
 def lqg_schedule(params: dict[str, Any]) -> LqgSchedule:
