@@ -72,3 +72,23 @@ def test_tunnel_ramp_and_speed_down() -> None:
     assert t.airspeed(20_000_000_000) == 0.0
     steps = AirspeedProfile(kind="steps", steps=((0.0, 5.0), (2.0, 10.0)))
     assert steps.airspeed(1.0) == 5.0 and steps.airspeed(2.5) == 10.0
+
+
+def test_a_simulator_without_actuator_specs_has_the_session_plants_and_the_designs_limits() -> None:
+    """The safety batch's plant (a PlantSimulator without actuator specs) fell back to a second set of
+    defaults: piezo slew 4e4 V/s and flap 60 deg/s, where the session's plant and the control design use the
+    amplifier's 0.2 V/us and 10 rad/s (review): its LQG-on figures came from another plant."""
+    from wingtunnel.config.schema import validate
+    from wingtunnel.nodes import plant_sim
+    from wingtunnel.nodes.models import load_node_model
+    from wingtunnel.sim.plant import PlantOptions, PlantSimulator
+
+    bare = PlantSimulator(load_node_model("wing-baseline", {}),
+                          PlantOptions(profile=AirspeedProfile(airspeed_m_s=40.0)))
+    node = plant_sim.build_simulator(validate({}, plant_sim.PARAMETERS, "plant_sim"))
+    assert bare.input_names == node.input_names
+    assert bare.actuators._lim == node.actuators._lim and bare.actuators._rate == node.actuators._rate
+    rate = dict(zip(bare.input_names, bare.actuators._rate, strict=True))
+    limit = dict(zip(bare.input_names, bare.actuators._lim, strict=True))
+    assert rate["piezo_inboard"] == pytest.approx(0.2e6)  # 0.2 V/us
+    assert limit["piezo_inboard"] == 200.0 and limit["flap"] == pytest.approx(math.radians(1.0), rel=1e-4)

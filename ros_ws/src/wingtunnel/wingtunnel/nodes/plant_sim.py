@@ -15,7 +15,6 @@ samples late, none is lost.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -28,7 +27,7 @@ from wingtunnel.nodes.models import load_node_model
 from wingtunnel.nodes.plant_fields import SENSOR_PERIOD_NS, STOPPER_TRAVEL_TIME_S
 from wingtunnel.nodes.subscriber_gate import SubscriberGate
 from wingtunnel.nodes.timing import LoopTimer, Ring, timer_lateness_ns
-from wingtunnel.sim.actuators import ActuatorSpec
+from wingtunnel.sim.actuators import ActuatorSpec, model_actuator_specs
 from wingtunnel.sim.gust import DrydenGust, GustSource, NoGust, OneMinusCosineGust, SineGust, WhiteNoiseGust
 from wingtunnel.sim.plant import PlantOptions, PlantSimulator
 from wingtunnel.sim.sensors import LaserSpec
@@ -220,24 +219,9 @@ def make_profile(a: dict[str, Any]) -> AirspeedProfile:
 
 
 def actuator_specs(ss: Any, p: dict[str, Any]) -> list[ActuatorSpec]:
-    """Limits per model input — the same the control design assumes (one source of truth): the model's own
-    (``meta`` ``input_limit`` / ``flap_limit_rad`` ..., :func:`wingtunnel.control.weights.model_limits`), else
-    the control package's ``ACTUATOR_MAXIMA`` / ``DEFAULT_RATE_LIMITS``; plant parameters override them."""
-    from wingtunnel.control.weights import ACTUATOR_MAXIMA, DEFAULT_RATE_LIMITS, model_limits
-
-    lim, rate = model_limits(ss)
-    out = []
-    for name in ss.input_names:
-        limit = lim.get(name, ACTUATOR_MAXIMA.get(name, math.inf))
-        slew = rate.get(name, DEFAULT_RATE_LIMITS.get(name, math.inf))
-        if name.startswith("piezo"):
-            limit = p["piezo_limit_v"] if p["piezo_limit_v"] is not None else limit
-            slew = p["piezo_slew_v_s"] if p["piezo_slew_v_s"] is not None else slew
-        elif name.endswith("flap"):
-            limit = p["flap_limit_rad"] if p["flap_limit_rad"] is not None else limit
-            slew = p["flap_rate_rad_s"] if p["flap_rate_rad_s"] is not None else slew
-        out.append(ActuatorSpec(name, float(limit), float(slew)))
-    return out
+    """Limits per model input with the plant parameters' overrides
+    (:func:`wingtunnel.sim.actuators.model_actuator_specs`, the same the control design assumes)."""
+    return model_actuator_specs(ss, p)
 
 
 def build_simulator(p: dict[str, Any]) -> PlantSimulator:

@@ -1,9 +1,9 @@
 """Actuator limits and dynamics between the controller's command and the model's input.
 
-- Piezo amplifier (``piezo_*`` inputs): output follows the command at most at ``slew_rate_v_s`` (the
-  amplifier's slew rate) and saturates at ``+/- limit`` (default 200 V).
+- Piezo amplifier (``piezo_*`` inputs): output follows the command at most at the amplifier's slew rate
+  and saturates at ``+/- limit`` (defaults 2e5 V/s and 200 V, :func:`model_actuator_specs`).
 - Flap servo command (``flap``): the wing model carries the servo dynamics in its states; the command is
-  limited to ``+/- 1 deg`` and rate limited (``rate_limit`` rad/s).
+  limited to ``+/- 1 deg`` and rate limited (10 rad/s by default).
 
 Each channel is a saturated rate limiter stepped once per plant step; the result is held over the step.
 """
@@ -11,13 +11,14 @@ Each channel is a saturated rate limiter stepped once per plant step; the result
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ActuatorBank", "ActuatorSpec", "default_actuator_spec"]
+__all__ = ["ActuatorBank", "ActuatorSpec", "model_actuator_specs"]
 
 
 @dataclass(frozen=True)
@@ -29,20 +30,32 @@ class ActuatorSpec:
     rate_limit_per_s: float
 
 
-def default_actuator_spec(
-    name: str,
-    *,
-    piezo_limit_v: float = 200.0,
-    piezo_slew_v_s: float = 4.0e4,
-    flap_limit_rad: float = math.radians(1.0),
-    flap_rate_rad_s: float = math.radians(60.0),
-) -> ActuatorSpec:
-    """Defaults for a model input name (piezo* in V, flap/te_flap/le_flap in rad, others unlimited)."""
-    if name.startswith("piezo") or name.startswith("strain"):
-        return ActuatorSpec(name, piezo_limit_v, piezo_slew_v_s)
-    if name.endswith("flap"):
-        return ActuatorSpec(name, flap_limit_rad, flap_rate_rad_s)
-    return ActuatorSpec(name, math.inf, math.inf)
+def model_actuator_specs(ss: Any, overrides: Mapping[str, Any] | None = None) -> list[ActuatorSpec]:
+    """Limits per model input (in ``ss.input_names`` order) — the ones the control design assumes (one
+    source of truth): the model's own (``meta`` ``input_limit`` / ``flap_limit_rad`` ...,
+    :func:`wingtunnel.control.weights.model_limits`), else the control package's ``ACTUATOR_MAXIMA`` /
+    ``DEFAULT_RATE_LIMITS``; ``overrides`` (the plant node's ``piezo_limit_v``, ``piezo_slew_v_s``,
+    ``flap_limit_rad``, ``flap_rate_rad_s``; ``None`` or absent: the model's) on top.
+
+    Until the twentieth session a simulator built without specs (the safety batch's) fell back to a second
+    set of defaults (piezo slew 4e4 V/s, flap 60 deg/s) instead of the design's 2e5 V/s and 10 rad/s.
+    """
+    from wingtunnel.control.weights import ACTUATOR_MAXIMA, DEFAULT_RATE_LIMITS, model_limits
+
+    o = overrides or {}
+    lim, rate = model_limits(ss)
+    out = []
+    for name in ss.input_names:
+        limit = lim.get(name, ACTUATOR_MAXIMA.get(name, math.inf))
+        slew = rate.get(name, DEFAULT_RATE_LIMITS.get(name, math.inf))
+        if name.startswith("piezo"):
+            limit = o["piezo_limit_v"] if o.get("piezo_limit_v") is not None else limit
+            slew = o["piezo_slew_v_s"] if o.get("piezo_slew_v_s") is not None else slew
+        elif name.endswith("flap"):
+            limit = o["flap_limit_rad"] if o.get("flap_limit_rad") is not None else limit
+            slew = o["flap_rate_rad_s"] if o.get("flap_rate_rad_s") is not None else slew
+        out.append(ActuatorSpec(name, float(limit), float(slew)))
+    return out
 
 
 class ActuatorBank:

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wingtunnel.model.base import AeroelasticModel
-from wingtunnel.sim.actuators import ActuatorBank, ActuatorSpec, default_actuator_spec
+from wingtunnel.sim.actuators import ActuatorBank, ActuatorSpec, model_actuator_specs
 from wingtunnel.sim.gust import GustSource, NoGust
 from wingtunnel.sim.sensors import LaserSensor, LaserSpec
 from wingtunnel.sim.stopper import StopperMechanism
@@ -109,13 +109,9 @@ class PlantSimulator:
         )
         self.tip_names = tips or list(self.laser_names)
         self._tip_rows = np.array(ss.output_index([f"laser_{n}" for n in self.tip_names]), dtype=int)
-        act = (
-            list(o.actuators)
-            if o.actuators is not None
-            else [default_actuator_spec(n) for n in ss.input_names]
-        )
-        by_name = {a.name: a for a in act}
-        self.actuators = ActuatorBank([by_name.get(n, default_actuator_spec(n)) for n in ss.input_names])
+        defaults = model_actuator_specs(ss)
+        by_name = {a.name: a for a in (o.actuators if o.actuators is not None else defaults)}
+        self.actuators = ActuatorBank([by_name.get(d.name, d) for d in defaults])
         n, q = ss.n_states, len(ss.outputs)
         self.x = np.zeros(n) if o.initial_state is None else np.array(o.initial_state, dtype=float)
         if self.x.shape != (n,):
