@@ -310,3 +310,32 @@ def test_the_stoppers_supervisor_takes_the_plants_laser_rate_and_stopper_travel(
     assert machine.travel_ns == 600_000_000 and machine.deploy_timeout_ns == 3_000_000_000
     late = _growing_tip(st.sup, 1000.0 / period_ms)
     assert late is not None and 0.0 < late < 1.5, late
+
+
+def test_the_controller_reports_itself_unhealthy_while_no_valid_sample_arrives() -> None:
+    """The controller's /diagnostics level was always OK, so the stopper's airspeed trigger ("the controller
+    not OK") could never see a controller without valid input (review). With every laser invalid for
+    longer than sample_timeout_s the controller says ERROR at once, and OK again once samples are back."""
+    be, plant, ctl, stop = _inproc_nodes()
+    levels: list[tuple[int, int]] = []
+    spec_node = be.create_node("listener")
+    spec_node.create_subscription(
+        "diagnostic_msgs/msg/DiagnosticArray", "/diagnostics",
+        lambda m: levels.extend((spec_node.now_ns(), int(st.level)) for st in m.status
+                                if st.hardware_id == "controller"))
+    be.spin(500_000_000)
+    assert levels and all(lv == 0 for _, lv in levels)
+    for laser in plant.sim.lasers:
+        laser.set_fault(True)  # NaN from 0.5 s: every sample rejected
+    seen_unhealthy: list[bool] = []
+    for k in range(1, 301):
+        be.spin(500_000_000 + k * 1_000_000)
+        seen_unhealthy.append(stop.sup.controller_healthy is False)
+    for laser in plant.sim.lasers:
+        laser.set_fault(False)
+    be.spin(1_000_000_000)
+    errors = [t for t, lv in levels if lv == 2]
+    timeout_ns = round(ctl.p["sample_timeout_s"] * 1e9)
+    assert errors and 500_000_000 + timeout_ns < errors[0] <= 500_000_000 + timeout_ns + 5_000_000
+    assert any(seen_unhealthy)  # the stopper's supervisor took it in
+    assert levels[-1][1] == 0 and levels[-1][0] < 900_000_000  # healthy again soon after the samples are back

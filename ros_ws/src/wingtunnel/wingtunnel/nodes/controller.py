@@ -316,8 +316,10 @@ class ControllerNode:
                     self.sample_dropouts += 1
                     self._in_dropout = True
                     node.log("warn", f"no laser sample for {gap / 1e6:.0f} ms")
-            else:
+                    self.publish_diagnostics(now)  # unhealthy, at once: the stopper counts it
+            elif self._in_dropout:
                 self._in_dropout = False
+                self.publish_diagnostics(now)  # healthy again
         have_all = self._have_all or bool(self._have.all())  # once complete, it stays complete
         self._have_all = have_all
         if (not self._started and have_all) or self._restart_stats:
@@ -415,7 +417,15 @@ class ControllerNode:
         return out
 
     def publish_diagnostics(self, now: int) -> None:
-        st = mk.diagnostic_status(f"{self.node.name}: loop", self.summary(), hardware_id="controller")
+        """The loop's summary; level ERROR while no valid laser sample arrived for ``sample_timeout_s`` (the
+        compensator then only predicts: a safety node counts the controller as not OK), else OK. Published
+        every diagnostics period and at once when that changes. Before, the level was always OK."""
+        if self._in_dropout:
+            level, message = 2, f"no valid laser sample for more than {self.p['sample_timeout_s'] * 1e3:g} ms"
+        else:
+            level, message = 0, "OK"
+        st = mk.diagnostic_status(f"{self.node.name}: loop", self.summary(), level, message,
+                                  hardware_id="controller")
         self._pub_diag.publish(mk.diagnostic_array(now, [st]))
 
     def close(self) -> dict[str, Any]:
