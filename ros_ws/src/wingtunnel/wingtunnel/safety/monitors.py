@@ -280,7 +280,10 @@ class EnvelopeEstimator:
         self._pos = 0
 
     def update(self, y: float | None) -> None:
-        """Add one sample (``None`` for a lost one: the block keeps its length in time)."""
+        """Add one sample (``None``: a gap). A gap counts as one lost decimated sample, whatever its length
+        (:meth:`GrowthMonitor.push` calls this once per gap): after a gap longer than a decimated sample
+        the blocks' time base runs short by the rest of it. Gaps longer than the sensor watchdog's timeout
+        (100 ms) deploy or fault anyway; shorter ones shift it by at most that."""
         if y is not None:
             self._sum += y * y
             self._count += 1
