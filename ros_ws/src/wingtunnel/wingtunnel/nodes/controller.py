@@ -82,8 +82,8 @@ PARAMETERS: tuple[Field, ...] = (
         0.5,
         gt=0,
         le=1,
-        doc="stopper position counted as deployed (deploy_switches; the schedule itself is interpolated on the "
-        "position)",
+        doc="stopper position counted as deployed (deploy_switches; the schedule itself is interpolated on "
+        "the position)",
     ),
     Field(
         "initial_airspeed_m_s", float, 0.0, ge=0, doc="schedule airspeed before the first airspeed message"
