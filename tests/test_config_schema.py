@@ -56,3 +56,17 @@ def test_yaml_syntax_error_is_one_line(tmp_path):
     with pytest.raises(ConfigError, match=r"invalid YAML at line") as info:
         load_yaml(f)
     assert "\n" not in str(info.value)
+
+
+def test_yaml_duplicate_key_is_a_one_line_error_naming_key_and_line(tmp_path):
+    """PyYAML keeps the last of two equal keys silently: `dt_ns` given twice ran with the second (review)."""
+    from wingtunnel.config.schema import load_yaml
+
+    f = tmp_path / "dup.yaml"
+    f.write_text("plant:\n  dt_ns: 500000\n  sensor_period_ns: 1000000\n  dt_ns: 250000\n")
+    with pytest.raises(ConfigError, match=r"line 4.*duplicate key 'dt_ns' \(first given at line 2\)") as info:
+        load_yaml(f)
+    assert "\n" not in str(info.value)
+    g = tmp_path / "merge.yaml"  # a '<<' merge overridden by the mapping's own key is not a duplicate
+    g.write_text("base: &b {x: 1, y: 2}\nd:\n  <<: *b\n  x: 5\n")
+    assert load_yaml(g)["d"] == {"x": 5, "y": 2}

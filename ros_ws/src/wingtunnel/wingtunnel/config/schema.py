@@ -60,7 +60,8 @@ class Field:
     length
         Required list length, or ``None``.
     check
-        Extra validator ``f(value) -> str | None`` returning an error text (without the key) or ``None``.
+        Extra validator ``f(value) -> str | None`` returning an error text (without the key) or ``None``; a
+        text starting with ``[i]`` names an element of a list (``steps[1]: ...``).
     doc
         One-line description for generated documentation.
     """
@@ -154,7 +155,7 @@ def _check_value(path: str, f: Field, value: Any) -> Any:
         if f.check is not None:
             msg = f.check(out)
             if msg:
-                raise ConfigError(f"{path}: {msg}")
+                raise ConfigError(_check_text(path, msg))
         return out
     elif kind == "any":
         out = value
@@ -167,8 +168,13 @@ def _check_value(path: str, f: Field, value: Any) -> Any:
     if f.check is not None:
         msg = f.check(out)
         if msg:
-            raise ConfigError(f"{path}: {msg}")
+            raise ConfigError(_check_text(path, msg))
     return out
+
+
+def _check_text(path: str, msg: str) -> str:
+    """A check's error text after the key path (``[i]...`` names an element: ``steps[1]: ...``)."""
+    return f"{path}{msg}" if msg.startswith("[") else f"{path}: {msg}"
 
 
 def validate(data: Mapping[str, Any] | None, fields: Sequence[Field], where: str = "") -> dict[str, Any]:
@@ -217,7 +223,26 @@ def validate(data: Mapping[str, Any] | None, fields: Sequence[Field], where: str
 
 class _Loader(yaml.SafeLoader):
     """SafeLoader that also reads ``9.77e6`` and ``1e-3`` as floats (YAML 1.2 style; PyYAML's 1.1 rule
-    wants a dot and a signed exponent and would return the string ``'9.77e6'``)."""
+    wants a dot and a signed exponent and would return the string ``'9.77e6'``), and refuses a key given
+    twice in one mapping (PyYAML keeps the last one silently)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        if isinstance(node, yaml.MappingNode):
+            first: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue  # '<<: *anchor' merges may be overridden by the mapping's own keys
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    seen = key in first
+                except TypeError:
+                    continue  # an unhashable key: SafeLoader's own error
+                if seen:
+                    raise yaml.constructor.ConstructorError(
+                        "while constructing a mapping", node.start_mark,
+                        f"duplicate key {key!r} (first given at line {first[key] + 1})", key_node.start_mark)
+                first[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
 
 
 _Loader.add_implicit_resolver(
