@@ -88,3 +88,34 @@ def test_a_monitored_sensor_the_plant_does_not_publish_is_refused_naming_it() ->
     with pytest.raises(ConfigError, match=r"unknown sensor 'tip_te'; the plant publishes mid_le"):
         node_parameters(cfg, sensors=["mid_le"])
     assert node_parameters(cfg, sensors=["tip_te", "mid_le"])["stopper"]["monitored_sensors"] == ["tip_te"]
+
+
+@pytest.mark.parametrize(
+    ("steps", "key", "value"),
+    [
+        ("[[0, 40], [0.5, 250]]", "session.airspeed.steps[1]", "250"),  # above the constant's 200 m/s
+        ("[[-1, 40]]", "session.airspeed.steps[0]", "-1"),
+        ("[[0, -50]]", "session.airspeed.steps[0]", "-50"),
+        ("[[0, .nan]]", "session.airspeed.steps[0]", "nan"),
+        ("[5]", "session.airspeed.steps[0]", "5"),
+        ("[[0, fast]]", "session.airspeed.steps[0]", "fast"),
+        ("[[0, 40, 1]]", "session.airspeed.steps[0]", "1"),
+        ("[[1, 40], [0.5, 45]]", "session.airspeed.steps[1]", "0.5"),
+    ],
+)
+def test_airspeed_steps_are_range_checked_naming_the_step(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], steps: str, key: str, value: str) -> None:
+    """Steps took any airspeed and time (250 m/s ran, where a constant airspeed stops at 200), a step that was
+    not a pair was a traceback, and -50 m/s was refused naming airspeed_m_s (review)."""
+    f = tmp_path / "s.yaml"
+    f.write_text(f"backend: inproc\nbag: {{enabled: false}}\nairspeed: {{kind: steps, steps: {steps}}}\n")
+    with pytest.raises(ConfigError) as exc:
+        load_session(f)
+    msg = str(exc.value)
+    assert msg.startswith(key + ":") and value in msg and "\n" not in msg
+    assert main(["session", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and key in err and "Traceback" not in err
+    limit = load_session(None, {"airspeed": {"kind": "constant", "airspeed_m_s": 200.0}})  # the same limit
+    assert load_session(None, {"airspeed": {"kind": "steps", "steps": [[0, 40], [0.5, 200]]}})[
+        "airspeed"]["steps"][-1][1] == limit["airspeed"]["airspeed_m_s"]

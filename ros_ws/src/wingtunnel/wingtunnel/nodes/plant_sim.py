@@ -52,25 +52,44 @@ NODE_NAME = "plant_sim"
 GUST_TYPES = ("none", "white", "dryden", "one-minus-cosine", "sine")
 
 
+#: The constant airspeed's field; a step's airspeed has the same limits.
+AIRSPEED_M_S = Field("airspeed_m_s", float, 20.0, ge=0, le=200, doc="constant airspeed")
+_STEP_T_S = Field("t_s", float, 0.0, ge=0, doc="step time")
+
+
+def _number_in(f: Field, x: Any) -> bool:
+    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        return False
+    return not ((f.gt is not None and not x > f.gt) or (f.ge is not None and not x >= f.ge)
+                or (f.lt is not None and not x < f.lt) or (f.le is not None and not x <= f.le))
+
+
 def _steps_check(v: Any) -> str | None:
-    if not v:
-        return None
-    times = [p[0] for p in v]
-    if any(len(p) != 2 for p in v):
-        return "each step is [t_s, airspeed_m_s]"
-    if times != sorted(times):
-        return "step times must ascend"
+    """Each step ``[t_s, airspeed_m_s]``: a time >= 0 (ascending), an airspeed within the constant one's
+    limits; the text names the step (``[i]: ...``)."""
+    want = (f"expected [t_s, airspeed_m_s] with t_s {_STEP_T_S.range_text()} and airspeed_m_s "
+            f"{AIRSPEED_M_S.range_text()}")
+    prev: float | None = None
+    for i, p in enumerate(v):
+        if isinstance(p, str) or not isinstance(p, list | tuple) or len(p) != 2:
+            return f"[{i}]: {want}, got {p!r}"
+        if not (_number_in(_STEP_T_S, p[0]) and _number_in(AIRSPEED_M_S, p[1])):
+            return f"[{i}]: {want}, got {list(p)!r}"
+        if prev is not None and p[0] < prev:
+            return f"[{i}]: step times must ascend, got t_s {p[0]!r} after {prev!r}"
+        prev = p[0]
     return None
 
 
 AIRSPEED_FIELDS: tuple[Field, ...] = (
     Field("kind", str, "constant", choices=("constant", "ramp", "steps"), doc="airspeed profile kind"),
-    Field("airspeed_m_s", float, 20.0, ge=0, le=200, doc="constant airspeed"),
+    AIRSPEED_M_S,
     Field("start_m_s", float, 0.0, ge=0, le=200, doc="ramp start airspeed"),
     Field("end_m_s", float, 0.0, ge=0, le=200, doc="ramp end airspeed"),
     Field("ramp_start_s", float, 0.0, ge=0, doc="ramp start time"),
     Field("ramp_end_s", float, 10.0, gt=0, doc="ramp end time"),
-    Field("steps", "list", [], item="any", check=_steps_check, doc="[[t_s, airspeed_m_s], ...]"),
+    Field("steps", "list", [], item="any", check=_steps_check,
+          doc="[[t_s, airspeed_m_s], ...]: times >= 0 ascending, airspeeds as airspeed_m_s"),
 )
 
 GUST_FIELDS: tuple[Field, ...] = (
