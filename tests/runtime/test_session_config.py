@@ -119,3 +119,41 @@ def test_airspeed_steps_are_range_checked_naming_the_step(
     limit = load_session(None, {"airspeed": {"kind": "constant", "airspeed_m_s": 200.0}})  # the same limit
     assert load_session(None, {"airspeed": {"kind": "steps", "steps": [[0, 40], [0.5, 200]]}})[
         "airspeed"]["steps"][-1][1] == limit["airspeed"]["airspeed_m_s"]
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "applies"),
+    [
+        ("airspeed: {start_m_s: 45, end_m_s: 62, ramp_end_s: 1}\n", "session.airspeed.start_m_s",
+         "applies to kind 'ramp', but kind is 'constant'"),
+        ("airspeed: {kind: ramp, start_m_s: 45, end_m_s: 62, airspeed_m_s: 50}\n",
+         "session.airspeed.airspeed_m_s", "applies to kind 'constant', but kind is 'ramp'"),
+        ("airspeed: {kind: constant, steps: [[0, 40]]}\n", "session.airspeed.steps", "kind 'steps'"),
+        ("gust: {sigma_m_s: 1.0}\n", "session.gust.sigma_m_s",
+         "applies to type 'dryden', but type is 'white'"),
+        ("gust: {type: sine, duration_s: 0.2}\n", "session.gust.duration_s", "type 'one-minus-cosine'"),
+        ("gust: {type: dryden, bandwidth_hz: 20}\n", "session.gust.bandwidth_hz", "type 'white'"),
+    ],
+)
+def test_keys_of_another_airspeed_kind_or_gust_type_are_refused(
+        tmp_path: Path, text: str, key: str, applies: str) -> None:
+    """A ramp's keys without kind: ramp were ignored: the session ran at the constant default 20 m/s
+    (review)."""
+    f = tmp_path / "s.yaml"
+    f.write_text(text)
+    with pytest.raises(ConfigError) as exc:
+        load_session(f)
+    msg = str(exc.value)
+    assert msg.startswith(key + ":") and applies in msg and "\n" not in msg
+
+
+def test_an_option_changing_the_airspeed_kind_or_gust_type_drops_the_files_keys_of_the_old_one(
+        tmp_path: Path) -> None:
+    f = tmp_path / "s.yaml"
+    f.write_text("airspeed: {kind: constant, airspeed_m_s: 40}\ngust: {type: dryden, sigma_m_s: 1.0, "
+                 "rms_rad: 0.01}\n")
+    cfg = load_session(f, {"airspeed": {"kind": "ramp", "start_m_s": 40.0, "end_m_s": 50.0},
+                           "gust": {"type": "white"}})
+    assert cfg["airspeed"]["kind"] == "ramp" and cfg["airspeed"]["end_m_s"] == 50.0
+    assert cfg["gust"]["type"] == "white" and cfg["gust"]["rms_rad"] == 0.01  # applies to every type
+    assert load_session(f, {"gust": {"sigma_m_s": 2.0}})["gust"]["sigma_m_s"] == 2.0  # same type: merged

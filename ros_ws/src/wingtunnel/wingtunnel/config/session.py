@@ -168,9 +168,35 @@ SESSION_SCHEMA: tuple[Field, ...] = (
 )
 
 
+#: Sections whose keys depend on a discriminating key: section -> (that key, {key: the values it applies to}).
+KIND_KEYS: dict[str, tuple[str, dict[str, tuple[str, ...]]]] = {
+    "airspeed": ("kind", plant_node.AIRSPEED_KIND_KEYS),
+    "gust": ("type", plant_node.GUST_TYPE_KEYS),
+}
+
+
+def _check_kind_keys(data: Mapping[str, Any], cfg: dict[str, Any]) -> None:
+    """Refuse a key given (in the file, before defaults) for another airspeed kind or gust type than the one
+    chosen: it would be ignored (a ramp's start_m_s without kind: ramp ran at the constant default)."""
+    for section, (disc, applies) in KIND_KEYS.items():
+        raw = data.get(section)
+        if not isinstance(raw, Mapping):
+            continue
+        chosen = cfg[section][disc]
+        for key in raw:
+            kinds = applies.get(key)
+            if kinds is not None and chosen not in kinds:
+                which = " or ".join(repr(k) for k in kinds)
+                given = "" if disc in raw else " (the default)"
+                raise ConfigError(
+                    f"session.{section}.{key}: applies to {disc} {which}, but {disc} is {chosen!r}{given}"
+                )
+
+
 def validate_session(data: Mapping[str, Any] | None) -> dict[str, Any]:
     """Validated session mapping with defaults filled in."""
     cfg = validate(data, SESSION_SCHEMA, "session")
+    _check_kind_keys(data or {}, cfg)
     a = cfg["airspeed"]
     if a["kind"] == "ramp" and not a["ramp_end_s"] > a["ramp_start_s"]:
         raise ConfigError(
@@ -193,12 +219,19 @@ def validate_session(data: Mapping[str, Any] | None) -> dict[str, Any]:
 def load_session(
     path: str | Path | None = None, overrides: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
-    """Read and validate a session file (``None``: the built-in default), then apply nested ``overrides``."""
+    """Read and validate a session file (``None``: the built-in default), then apply nested ``overrides``.
+
+    An override that changes the airspeed ``kind`` or the gust ``type`` drops the file's keys of that section
+    that do not apply to the new one (``--ramp-m-s`` on a file with a constant ``airspeed_m_s``).
+    """
     data = load_yaml(BUILTIN_SESSION if path is None else path)
     merged = copy.deepcopy(data)
     for key, value in (overrides or {}).items():
         if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
             sub = dict(merged[key])
+            disc, applies = KIND_KEYS.get(key, ("", {}))
+            if disc in value:
+                sub = {k: v for k, v in sub.items() if value[disc] in applies.get(k, (value[disc],))}
             sub.update(value)
             merged[key] = sub
         else:

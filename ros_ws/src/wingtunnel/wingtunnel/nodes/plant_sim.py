@@ -38,7 +38,9 @@ from wingtunnel.transport.port import Node
 
 __all__ = [
     "AIRSPEED_FIELDS",
+    "AIRSPEED_KIND_KEYS",
     "GUST_FIELDS",
+    "GUST_TYPE_KEYS",
     "LASER_FIELDS",
     "NODE_NAME",
     "PARAMETERS",
@@ -92,6 +94,13 @@ AIRSPEED_FIELDS: tuple[Field, ...] = (
           doc="[[t_s, airspeed_m_s], ...]: times >= 0 ascending, airspeeds as airspeed_m_s"),
 )
 
+#: Airspeed keys that apply to one profile kind only: key -> the kinds it applies to.
+AIRSPEED_KIND_KEYS: dict[str, tuple[str, ...]] = {
+    "airspeed_m_s": ("constant",),
+    **{k: ("ramp",) for k in ("start_m_s", "end_m_s", "ramp_start_s", "ramp_end_s")},
+    "steps": ("steps",),
+}
+
 GUST_FIELDS: tuple[Field, ...] = (
     Field("type", str, "white", choices=GUST_TYPES, doc="gust kind"),
     Field(
@@ -112,6 +121,17 @@ GUST_FIELDS: tuple[Field, ...] = (
     Field("frequency_hz", float, 5.0, gt=0, le=500, doc="sine gust vane frequency"),
     Field("seed", int, 1, ge=0, doc="gust generator seed"),
 )
+
+#: Gust keys that apply to some gust types only: key -> the types it applies to (``rms_rad`` is also the
+#: controller's design gust intensity, so it applies to every type).
+GUST_TYPE_KEYS: dict[str, tuple[str, ...]] = {
+    "bandwidth_hz": ("white",),
+    "sigma_m_s": ("dryden",),
+    "length_scale_m": ("dryden",),
+    "amplitude_rad": ("one-minus-cosine", "sine"),
+    **{k: ("one-minus-cosine",) for k in ("duration_s", "start_s", "period_s")},
+    "frequency_hz": ("sine",),
+}
 
 LASER_FIELDS: tuple[Field, ...] = (
     Field("name", str, doc="sensor name (model output laser_<name>)"),
