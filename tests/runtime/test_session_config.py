@@ -157,3 +157,47 @@ def test_an_option_changing_the_airspeed_kind_or_gust_type_drops_the_files_keys_
     assert cfg["airspeed"]["kind"] == "ramp" and cfg["airspeed"]["end_m_s"] == 50.0
     assert cfg["gust"]["type"] == "white" and cfg["gust"]["rms_rad"] == 0.01  # applies to every type
     assert load_session(f, {"gust": {"sigma_m_s": 2.0}})["gust"]["sigma_m_s"] == 2.0  # same type: merged
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "needle"),
+    [
+        ("sensors: [{name: nope}]\n", "session.sensors[0].name",
+         "unknown laser 'nope'; the model has tip_le"),
+        ("sensors: [{name: tip_le}, {name: tip_le}]\n", "session.sensors[1].name",
+         "'tip_le' is listed twice"),
+        ("plant: {initial_state: [1.0, 2.0]}\n", "session.plant.initial_state", "got 2"),
+    ],
+)
+def test_values_only_the_model_checks_are_one_line_errors_before_the_session_starts(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, key: str, needle: str) -> None:
+    """An unknown laser and an initial state of the wrong length were tracebacks of the plant (review)."""
+    from wingtunnel.nodes.models import laser_names, load_node_model
+
+    cfg = load_session(None, {"sensors": [{"name": "tip_le"}, {"name": "tip_te"}],
+                              "plant": {"initial_state": [0.0] * load_node_model("wing-baseline")
+                                        .state_space(0.0).n_states}})
+    assert node_parameters(cfg)["plant_sim"]["lasers"][1]["name"] == "tip_te"  # the right ones pass
+    f = tmp_path / "s.yaml"
+    f.write_text("backend: inproc\nbag: {enabled: false}\nstopper: {monitored_sensors: [tip_le]}\n" + text)
+    with pytest.raises(ConfigError) as exc:
+        node_parameters(load_session(f))
+    msg = str(exc.value)
+    assert msg.startswith(key + ":") and needle in msg and "\n" not in msg
+    if "unknown laser" in needle:
+        assert ", ".join(laser_names("wing-baseline")) in msg
+    assert main(["session", str(f), "--duration-s", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and key in err and "Traceback" not in err
+
+
+def test_the_stopper_model_override_is_refused_in_a_session(tmp_path: Path) -> None:
+    """model_overrides: {stopper: deployed} flew the wing with the mass deployed while the stopper reported
+    stowed and its airspeed trigger was off (review)."""
+    f = tmp_path / "s.yaml"
+    f.write_text("model_overrides: {stopper: deployed}\n")
+    with pytest.raises(ConfigError, match=r"^session\.model_overrides\.stopper: ") as exc:
+        load_session(f)
+    assert "\n" not in str(exc.value)
+    assert load_session(None, {"model_overrides": {"stopper_mass_kg": 1.0}})["model_overrides"] == {
+        "stopper_mass_kg": 1.0}

@@ -23,7 +23,7 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.nodes import controller as controller_node
 from wingtunnel.nodes import plant_sim as plant_node
 from wingtunnel.nodes import stopper as stopper_node
-from wingtunnel.nodes.models import check_monitored
+from wingtunnel.nodes.models import check_monitored, laser_names, load_node_model
 
 __all__ = ["BUILTIN_SESSION", "SESSION_SCHEMA", "load_session", "node_parameters", "validate_session"]
 
@@ -197,6 +197,11 @@ def validate_session(data: Mapping[str, Any] | None) -> dict[str, Any]:
     """Validated session mapping with defaults filled in."""
     cfg = validate(data, SESSION_SCHEMA, "session")
     _check_kind_keys(data or {}, cfg)
+    if "stopper" in cfg["model_overrides"]:  # the wing model's default stopper position
+        raise ConfigError(
+            "session.model_overrides.stopper: not settable in a session: the stopper's position is the "
+            "plant's state, moved by the stopper node (the mass would fly deployed while reported stowed)"
+        )
     a = cfg["airspeed"]
     if a["kind"] == "ramp" and not a["ramp_end_s"] > a["ramp_start_s"]:
         raise ConfigError(
@@ -257,11 +262,42 @@ def _sensor_names(cfg: dict[str, Any]) -> list[str]:
     return [s["name"] for s in cfg["sensors"]]
 
 
+def _check_model_values(cfg: dict[str, Any]) -> None:
+    """Refuse the session values only the model can check (the listed lasers, the initial state's length),
+    with one line naming the key, before any node starts (the plant would raise them as tracebacks)."""
+    model, overrides = cfg["model"], cfg["model_overrides"]
+    if cfg["sensors"]:
+        try:
+            have = laser_names(model, overrides)
+        except ConfigError as exc:
+            raise ConfigError(f"session.{exc}") from None
+        for i, s in enumerate(cfg["sensors"]):
+            if s["name"] in _sensor_names(cfg)[:i]:
+                raise ConfigError(f"session.sensors[{i}].name: laser {s['name']!r} is listed twice")
+            if s["name"] not in have:
+                raise ConfigError(
+                    f"session.sensors[{i}].name: unknown laser {s['name']!r}; the model has {', '.join(have)}"
+                )
+    init = cfg["plant"]["initial_state"]
+    if init:
+        try:
+            n = load_node_model(model, overrides).state_space(0.0).n_states
+        except ConfigError as exc:
+            raise ConfigError(f"session.{exc}") from None
+        if len(init) != n:
+            raise ConfigError(
+                f"session.plant.initial_state: expected {n} values (the model's states; [] for zero), "
+                f"got {len(init)}"
+            )
+
+
 def node_parameters(cfg: dict[str, Any], sensors: list[str] | None = None) -> dict[str, dict[str, Any]]:
     """Parameters of the plant_sim, controller and stopper nodes for a validated session.
 
-    ``sensors`` are the laser names when the session lists none (the model's, found by the caller).
+    ``sensors`` are the laser names when the session lists none (the model's, found by the caller). The
+    listed lasers and the initial state are checked against the model here (one-line errors).
     """
+    _check_model_values(cfg)
     names = _sensor_names(cfg) or list(sensors or [])
     gust = dict(cfg["gust"])
     gust["seed"] = cfg["seed"] + 1
