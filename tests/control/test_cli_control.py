@@ -88,3 +88,32 @@ def test_session_rho_is_validated_with_one_line() -> None:
     with pytest.raises(ConfigError, match=r"session\.controller\.rho: expected 'auto' or a number > 0"):
         load_session(None, {"controller": {"rho": "lots"}})
     assert load_session(None, {"controller": {"rho": "1e-6"}})["controller"]["rho"] == "1e-6"
+
+
+@pytest.mark.parametrize("value", ["1e-4", "0.0001", "'1e-4'", "3", "auto"])
+def test_session_rho_takes_a_number_as_the_docs_say(tmp_path, value) -> None:
+    """`controller: {rho: 1e-4}` was refused ("expected a string, got 0.0001"), although the docs say "'auto'
+    or a number > 0" (review)."""
+    from wingtunnel.config.session import load_session, node_parameters
+
+    f = tmp_path / "s.yaml"
+    f.write_text(f"controller: {{rho: {value}}}\n")
+    rho = load_session(f)["controller"]["rho"]
+    if value == "auto":
+        assert rho == "auto"
+    else:
+        assert float(rho) == float(value.strip("'"))
+    assert node_parameters(load_session(f), ["tip_le", "tip_te"])["controller"]["rho"] == rho
+
+
+@pytest.mark.parametrize("value", ["0", "-1e-4", ".nan", ".inf", "true", "[1]", "null", "lots"])
+def test_session_rho_refuses_what_is_not_a_number_above_zero(tmp_path, value) -> None:
+    from wingtunnel.config.session import load_session
+    from wingtunnel.errors import ConfigError
+
+    f = tmp_path / "s.yaml"
+    f.write_text(f"controller: {{rho: {value}}}\n")
+    pattern = r"^session\.controller\.rho: expected 'auto' or a number > 0, got "
+    with pytest.raises(ConfigError, match=pattern) as exc:
+        load_session(f)
+    assert "\n" not in str(exc.value)

@@ -43,13 +43,18 @@ NODE_NAME = "controller"
 
 
 def _rho_check(v: Any) -> str | None:
-    if str(v).strip().lower() == "auto":
+    """'auto', or a number > 0 (also as a string, as ``--rho`` gives it); no NaN, infinity or bool."""
+    if isinstance(v, str) and v.strip().lower() == "auto":
         return None
+    bad = f"expected 'auto' or a number > 0, got {v!r}"
+    if isinstance(v, bool) or not isinstance(v, str | int | float):
+        return bad
     try:
         x = float(v)
     except ValueError:
-        return f"expected 'auto' or a number > 0, got {v!r}"
-    return None if math.isfinite(x) and x > 0 else f"expected 'auto' or a number > 0, got {v!r}"
+        return bad
+    return None if math.isfinite(x) and x > 0 else bad
+
 
 PARAMETERS: tuple[Field, ...] = (
     Field("mode", str, "flutter", choices=("off", "vibration", "flutter"), doc="control mode"),
@@ -64,7 +69,7 @@ PARAMETERS: tuple[Field, ...] = (
     Field("gust_rms_rad", float, 0.0017453292519943296, ge=0, doc="design gust intensity"),
     Field(
         "rho",
-        str,
+        "any",
         "auto",
         check=_rho_check,
         doc="control weight when designing at start: 'auto' (each grid point takes the most authority whose "
