@@ -117,3 +117,37 @@ def test_session_rho_refuses_what_is_not_a_number_above_zero(tmp_path, value) ->
     with pytest.raises(ConfigError, match=pattern) as exc:
         load_session(f)
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["design", "typical-section", "--airspeed-m-s", "1.5:1.8:3", "--actuators", "strain_bending", "--rho",
+         "1e-2", "--out", "{nodir}/s.npz"],
+        ["design", "typical-section", "--airspeed-m-s", "1.5:1.8:3", "--actuators", "strain_bending", "--rho",
+         "1e-2", "--out", "{file}/s"],
+        ["cost-curves", "typical-section", "--actuators", "strain_bending", "--points-per-decade", "1",
+         "--plot", "{nodir}/c.png"],
+        ["cost-curves", "typical-section", "--actuators", "strain_bending", "--points-per-decade", "1",
+         "--plot", "{file}/c.png"],
+    ],
+)
+def test_an_output_path_that_cannot_be_written_is_refused_before_the_computation(
+        tmp_path, capsys, monkeypatch, args) -> None:
+    """--out / --plot into a missing directory (or below a file) were tracebacks after the computation
+    (review)."""
+    import wingtunnel.control.cost as cost
+    import wingtunnel.control.schedule as schedule
+
+    def never(*a, **k):
+        raise AssertionError("computed before the output path was checked")
+
+    monkeypatch.setattr(schedule, "build_schedule", never)
+    monkeypatch.setattr(cost, "cost_curves", never)
+    (tmp_path / "f.yaml").write_text("x\n")
+    argv = [a.format(nodir=tmp_path / "nodir", file=tmp_path / "f.yaml") for a in args]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    option = argv[-2]
+    assert err.count("\n") == 1 and f"error: {option}: cannot write {tmp_path}" in err
+    assert not (tmp_path / "nodir").exists()

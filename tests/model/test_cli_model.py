@@ -104,3 +104,21 @@ def test_overrides_reach_the_model(capsys: pytest.CaptureFixture[str]) -> None:
                  "--json", "--speeds", "50"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["divergence_speed_nondim"] == pytest.approx(2.8867513 * math.sqrt(2), rel=1e-4)
+
+
+@pytest.mark.parametrize("parent", ["nodir", "f.yaml"])
+def test_flutter_plot_that_cannot_be_written_is_refused_before_the_sweep(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+        parent: str) -> None:
+    """--plot below a file was a traceback after the sweep (review)."""
+    import wingtunnel.cli.flutter as flutter
+
+    def never(*a: object, **k: object) -> None:
+        raise AssertionError("swept before the plot path was checked")
+
+    monkeypatch.setattr(flutter, "analyse", never)
+    (tmp_path / "f.yaml").write_text("x\n")
+    png = tmp_path / parent / "x.png"
+    assert main(["flutter", "typical-section", "--plot", str(png), "--speeds", "20"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--plot: cannot write {png}" in err

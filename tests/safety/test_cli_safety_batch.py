@@ -41,3 +41,18 @@ def test_small_batch_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert 40.0 < d["stowed_flutter_speed_m_s"] < 70.0
     assert d["gust_airspeed_m_s"] == pytest.approx(0.8 * d["stowed_flutter_speed_m_s"])
     assert len(d["runs"]) == 1 and d["runs"][0]["deployed"] is False
+
+
+def test_a_log_that_cannot_be_written_is_refused_before_the_runs(
+        tmp_path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    """--log into a missing directory was a traceback after the model's flutter analysis (review)."""
+    import wingtunnel.model.registry as registry
+
+    def never(*a, **k):
+        raise AssertionError("the model was loaded before the log path was checked")
+
+    monkeypatch.setattr(registry, "load_model", never)
+    log = tmp_path / "nodir" / "x.log"
+    assert main(["safety-batch", "--log", str(log), "--seeds", "1", "--ramp-seeds", "0", "--jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--log: cannot write {log}" in err

@@ -344,3 +344,18 @@ def test_policy_file_says_every_grant_in_sros2s_policy_format(tmp_path: Path) ->
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.strip().splitlines()[-1].startswith("wingtunnel security: error: policy: cannot write ")
+
+
+def test_a_keystore_directory_that_cannot_be_made_is_a_one_line_error(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """create-keystore below a file, or in /proc, was a traceback (review)."""
+    from wingtunnel.cli.main import main
+
+    (tmp_path / "f").write_text("x")
+    assert main(["security", "create-keystore", str(tmp_path / "f" / "ks")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "create-keystore: cannot write" in err and "is not a directory" in err
+    if Path("/proc/self").is_dir():  # an OSError the up-front check cannot see: the file and its strerror
+        assert main(["security", "create-keystore", "/proc/wingtunnel-ks"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("wingtunnel security: error: /proc/wingtunnel-ks") and err.count("\n") == 1

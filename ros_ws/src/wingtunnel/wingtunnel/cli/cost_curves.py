@@ -6,6 +6,7 @@ import argparse
 import json
 
 from wingtunnel.cli._control_args import add_model_arguments, model_overrides, parse_list
+from wingtunnel.cli._paths import output_file
 
 HELP = "state cost vs control cost over a rho sweep for all actuator combinations (LQR or LQG), log-log plot"
 
@@ -35,6 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from wingtunnel.errors import ConfigError
     from wingtunnel.model.registry import load_model
 
+    output_file(args.plot, "--plot")
     model = load_model(args.config, model_overrides(args))
     sp = 1.0 if args.stopper == "deployed" else 0.0
     if args.airspeed_m_s is not None:

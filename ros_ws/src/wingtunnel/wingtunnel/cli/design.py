@@ -8,6 +8,7 @@ import sys
 from typing import Any
 
 from wingtunnel.cli._control_args import add_model_arguments, model_overrides, parse_airspeeds, parse_list
+from wingtunnel.cli._paths import output_file
 
 HELP = "design an LQG compensator (or a gain schedule with --out) and report flutter/gust figures"
 
@@ -53,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
     from wingtunnel.model.registry import load_model
 
     speeds = parse_airspeeds(args.airspeed_m_s)
+    if args.out:  # save_schedule appends .npz
+        output_file(args.out if args.out.endswith(".npz") else args.out + ".npz", "--out")
     rho_auto = str(args.rho).strip().lower() == "auto"
     try:
         rho = 1e-4 if rho_auto else float(args.rho)

@@ -125,11 +125,11 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--speeds: expected an integer >= 10, got {args.speeds}")
     plot_path = None
     if args.plot is not None:
-        plot_path = Path(args.plot)
-        if plot_path.suffix.lower() != ".png":
+        from wingtunnel.cli._paths import output_file
+
+        if Path(args.plot).suffix.lower() != ".png":
             raise ConfigError(f"--plot: expected a .png file name, got {args.plot!r}")
-        if not plot_path.parent.exists() and str(plot_path.parent) not in ("", "."):
-            raise ConfigError(f"--plot: directory {plot_path.parent} does not exist")
+        plot_path = output_file(args.plot, "--plot")
     model = model_from_args(args)
     max_speed = _max_speed(model, args.max_speed)
     out, res, pk = analyse(model, max_speed=max_speed, n_speeds=args.speeds)

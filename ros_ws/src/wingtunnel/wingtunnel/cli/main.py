@@ -8,7 +8,8 @@ Each command module defines::
 
 and is listed in :data:`COMMANDS`. Modules import their heavy dependencies inside ``run`` so that
 ``wingtunnel --help`` stays fast. A :class:`~wingtunnel.errors.WingtunnelError` raised anywhere becomes one
-line on stderr and exit status 2, never a traceback.
+line on stderr and exit status 2, never a traceback; so does an ``OSError`` naming a file (``wingtunnel
+design: error: out/s.npz: No such file or directory``).
 """
 
 from __future__ import annotations
@@ -76,6 +77,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as exc:  # a file the command could not read or write (the up-front checks missed it)
+        if exc.filename is None:
+            raise
+        print(f"wingtunnel {args.command}: error: {exc.filename}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -199,6 +199,10 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--fraction: expected a number > 0 and < 1.5, got {args.fraction}")
     if not args.ramp_rate_m_s2 > 0 or not args.gust_deg >= 0:
         raise ConfigError("--ramp-rate-m-s2 must be > 0 and --gust-deg >= 0")
+    if args.log:
+        from wingtunnel.cli._paths import output_file
+
+        output_file(args.log, "--log")
     model = load_model(args.model)
     safety, fl = model_safety_config(model)
     u_f = fl.flutter_speed_m_s

@@ -61,6 +61,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.valid_days > 0:
         raise ConfigError(f"--valid-days: expected a number > 0, got {args.valid_days}")
     if args.action == "create-keystore":
+        from wingtunnel.cli._paths import output_dir
+
+        output_dir(args.dir, "create-keystore")
         path = keystore.create_keystore(args.dir, valid_days=args.valid_days)
         print(f"keystore {path}: CA and governance created; next: wingtunnel security create-enclave "
               f"{path} all")

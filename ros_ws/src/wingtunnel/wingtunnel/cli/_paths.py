@@ -1,0 +1,45 @@
+"""Output paths of the commands, checked before any computation (a one-line error instead of a traceback
+after minutes of work). What these cheap checks cannot see (a full disk, /proc) is an ``OSError`` with a
+file name, which :func:`wingtunnel.cli.main.main` turns into one line as well."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from wingtunnel.errors import ConfigError
+
+__all__ = ["output_dir", "output_file"]
+
+
+def _writable_dir(d: Path, option: str, text: str) -> None:
+    if not d.exists():
+        raise ConfigError(f"{option}: cannot write {text}: directory {d} does not exist")
+    if not d.is_dir():
+        raise ConfigError(f"{option}: cannot write {text}: {d} is not a directory")
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise ConfigError(f"{option}: cannot write {text}: directory {d} is not writable")
+
+
+def output_file(text: str, option: str) -> Path:
+    """The file ``text`` given with ``option``, once its directory exists and is writable."""
+    p = Path(text)
+    if p.is_dir():
+        raise ConfigError(f"{option}: cannot write {text}: it is a directory")
+    _writable_dir(p.parent, option, text)
+    return p
+
+
+def output_dir(text: str, option: str) -> Path:
+    """The directory ``text`` given with ``option``: an existing directory, or one that can be made (its
+    nearest existing ancestor is a writable directory)."""
+    p = Path(text)
+    if p.exists():
+        if not p.is_dir():
+            raise ConfigError(f"{option}: cannot write {text}: it exists and is not a directory")
+        return p
+    ancestor = p.absolute().parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    _writable_dir(ancestor, option, text)
+    return p
