@@ -151,3 +151,19 @@ def test_an_output_path_that_cannot_be_written_is_refused_before_the_computation
     option = argv[-2]
     assert err.count("\n") == 1 and f"error: {option}: cannot write {tmp_path}" in err
     assert not (tmp_path / "nodir").exists()
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("--points-per-decade", "-3"), ("--points-per-decade", "0"), ("--rho-decades", "inf:-8"),
+     ("--rho-decades", "2:nan"), ("--airspeed-m-s", "nan"), ("--lqg-noise-percent", "inf")],
+)
+def test_cost_curves_numeric_options_are_finite_and_in_range(tmp_path, capsys, option, value) -> None:
+    """--points-per-decade -3 was a traceback and 0 gave one rho; --rho-decades inf:-8 an OverflowError
+    (review)."""
+    png = tmp_path / "c.png"
+    assert main(["cost-curves", "typical-section", "--actuators", "strain_bending", option, value,
+                 "--plot", str(png)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"error: {option}: expected" in err and value in err
+    assert not png.exists()

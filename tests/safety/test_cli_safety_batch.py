@@ -56,3 +56,18 @@ def test_a_log_that_cannot_be_written_is_refused_before_the_runs(
     assert main(["safety-batch", "--log", str(log), "--seeds", "1", "--ramp-seeds", "0", "--jobs", "1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"--log: cannot write {log}" in err
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("--jobs", "-1"), ("--seed-base", "-5"), ("--duration-s", "inf"), ("--gust-deg", "inf"),
+     ("--gust-deg", "nan"), ("--ramp-rate-m-s2", "inf"), ("--seeds", "-1")],
+)
+def test_numeric_options_are_finite_and_in_range(capsys: pytest.CaptureFixture[str], option: str,
+                                                  value: str) -> None:
+    """--duration-s inf and --gust-deg inf gave NaN results and JSON with NaN/Infinity tokens, --jobs -1
+    and --seed-base -5 were taken (review)."""
+    assert main(["safety-batch", "--seeds", "1", "--ramp-seeds", "0", option, value, "--json"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1
+    assert f"error: {option}: expected" in captured.err and value in captured.err

@@ -359,3 +359,15 @@ def test_a_keystore_directory_that_cannot_be_made_is_a_one_line_error(
         assert main(["security", "create-keystore", "/proc/wingtunnel-ks"]) == 2
         err = capsys.readouterr().err
         assert err.startswith("wingtunnel security: error: /proc/wingtunnel-ks") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("days", ["inf", "1e9", "nan", "0"])
+def test_valid_days_is_finite_and_representable(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                days: str) -> None:
+    """--valid-days inf or 1e9 was an OverflowError traceback (review)."""
+    from wingtunnel.cli.main import main
+
+    assert main(["security", "create-keystore", str(tmp_path / "ks"), "--valid-days", days]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error: --valid-days: expected a number > 0 and <= " in err
+    assert not (tmp_path / "ks").exists()

@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.bag_command == "export":
         from wingtunnel.bags.export import export_csv
-        from wingtunnel.cli._paths import output_dir
+        from wingtunnel.cli._options import output_dir
 
         output_dir(args.csv, "--csv")
         paths = export_csv(args.bag, args.csv, args.topics)

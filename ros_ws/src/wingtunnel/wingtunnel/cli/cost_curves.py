@@ -6,7 +6,9 @@ import argparse
 import json
 
 from wingtunnel.cli._control_args import add_model_arguments, model_overrides, parse_list
-from wingtunnel.cli._paths import output_file
+from wingtunnel.cli._options import number, output_file
+
+_RHO_DECADES = (-30, 30)  # log10 rho: beyond, the Riccati equations lose every digit
 
 HELP = "state cost vs control cost over a rho sweep for all actuator combinations (LQR or LQG), log-log plot"
 
@@ -22,7 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--actuators", metavar="A[,A...]", help="actuators to combine (default: all)")
     p.add_argument("--rho-decades", metavar="HI:LO", default=None,
                    help="log10 rho range (default 2:-8 as the thesis; 2:-16 when perf outputs are in metres)")
-    p.add_argument("--points-per-decade", type=int, default=4)
+    p.add_argument("--points-per-decade", type=int, default=4, metavar="N",
+                   help="rho values per decade, 1..100 (default 4)")
     p.add_argument("--plot", metavar="FILE.png", required=True, help="write the figure here")
     p.add_argument("--json", action="store_true", help="print the curves as one JSON object")
 
@@ -37,6 +40,9 @@ def run(args: argparse.Namespace) -> int:
     from wingtunnel.model.registry import load_model
 
     output_file(args.plot, "--plot")
+    number("--points-per-decade", args.points_per_decade, int, ge=1, le=100)
+    number("--airspeed-m-s", args.airspeed_m_s, ge=0)
+    number("--lqg-noise-percent", args.lqg_noise_percent, gt=0)
     model = load_model(args.config, model_overrides(args))
     sp = 1.0 if args.stopper == "deployed" else 0.0
     if args.airspeed_m_s is not None:
@@ -53,10 +59,11 @@ def run(args: argparse.Namespace) -> int:
     text = args.rho_decades or ("2:-16" if metres else "2:-8")
     try:
         hi, lo = (float(x) for x in text.split(":"))
-        if not hi > lo:
+        if not (_RHO_DECADES[0] <= lo < hi <= _RHO_DECADES[1]):  # also refuses NaN and infinity
             raise ValueError
     except ValueError:
-        raise ConfigError(f"--rho-decades: expected HI:LO with HI > LO, got {text!r}") from None
+        raise ConfigError(f"--rho-decades: expected HI:LO with HI > LO, both within {_RHO_DECADES[0]}.."
+                          f"{_RHO_DECADES[1]}, got {text!r}") from None
     rhos = np.logspace(hi, lo, round((hi - lo) * args.points_per_decade) + 1)
     kw: dict[str, object] = {}
     if args.lqg_noise_percent is not None:

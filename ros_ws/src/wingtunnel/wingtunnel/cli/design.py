@@ -8,7 +8,7 @@ import sys
 from typing import Any
 
 from wingtunnel.cli._control_args import add_model_arguments, model_overrides, parse_airspeeds, parse_list
-from wingtunnel.cli._paths import output_file
+from wingtunnel.cli._options import output_file
 
 HELP = "design an LQG compensator (or a gain schedule with --out) and report flutter/gust figures"
 

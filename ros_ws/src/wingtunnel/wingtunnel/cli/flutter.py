@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--speeds: expected an integer >= 10, got {args.speeds}")
     plot_path = None
     if args.plot is not None:
-        from wingtunnel.cli._paths import output_file
+        from wingtunnel.cli._options import output_file
 
         if Path(args.plot).suffix.lower() != ".png":
             raise ConfigError(f"--plot: expected a .png file name, got {args.plot!r}")

@@ -24,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
     from wingtunnel.report import write_report
 
     if args.out is not None:
-        from wingtunnel.cli._paths import output_dir
+        from wingtunnel.cli._options import output_dir
 
         output_dir(args.out, "--out")
     result = write_report(args.bag, args.out, model_modes=not args.no_model_modes)

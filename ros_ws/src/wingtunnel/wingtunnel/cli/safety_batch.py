@@ -186,21 +186,22 @@ def run(args: argparse.Namespace) -> int:
     import multiprocessing as mp
     import os
 
+    from wingtunnel.cli._options import number
     from wingtunnel.errors import ConfigError
     from wingtunnel.model.registry import load_model
     from wingtunnel.safety.harness import model_safety_config
     from wingtunnel.safety.schema import validate_safety_config
 
-    if args.seeds < 0 or args.ramp_seeds < 0:
-        raise ConfigError("--seeds/--ramp-seeds: expected integers >= 0")
-    if not args.duration_s > 0:
-        raise ConfigError(f"--duration-s: expected a number > 0, got {args.duration_s}")
-    if not 0 < args.fraction < 1.5:
-        raise ConfigError(f"--fraction: expected a number > 0 and < 1.5, got {args.fraction}")
-    if not args.ramp_rate_m_s2 > 0 or not args.gust_deg >= 0:
-        raise ConfigError("--ramp-rate-m-s2 must be > 0 and --gust-deg >= 0")
+    number("--seeds", args.seeds, int, ge=0)
+    number("--ramp-seeds", args.ramp_seeds, int, ge=0)
+    number("--seed-base", args.seed_base, int, ge=0)  # seeds are >= 0
+    number("--duration-s", args.duration_s, gt=0, le=86_400)
+    number("--fraction", args.fraction, gt=0, lt=1.5)
+    number("--gust-deg", args.gust_deg, ge=0, le=round(math.degrees(0.5), 1))  # a session's rms_rad <= 0.5
+    number("--ramp-rate-m-s2", args.ramp_rate_m_s2, gt=0, le=100)
+    number("--jobs", args.jobs, int, ge=0, le=1024)
     if args.log:
-        from wingtunnel.cli._paths import output_file
+        from wingtunnel.cli._options import output_file
 
         output_file(args.log, "--log")
     model = load_model(args.model)

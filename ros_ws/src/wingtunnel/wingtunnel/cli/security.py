@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+MAX_VALID_DAYS = 36_500  # 100 years (a certificate's dates must stay representable)
+
 HELP = ("DDS Security keystores (SROS2 layout): create-keystore DIR, create-enclave DIR ENCLAVE|all, "
         "check DIR, policy [FILE]")
 
@@ -28,7 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                        "generate_artifacts -k KEYSTORE -p FILE")
     po.add_argument("file", nargs="?", default="-", help="where to write it (default: standard output)")
     for q in (ks, en):
-        q.add_argument("--valid-days", type=float, default=3650.0, help="certificate validity (default 3650)")
+        q.add_argument("--valid-days", type=float, default=3650.0, metavar="DAYS",
+                       help=f"certificate validity, at most {MAX_VALID_DAYS} (default 3650)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -58,10 +61,11 @@ def run(args: argparse.Namespace) -> int:
         for name in keystore.all_enclaves() if args.enclave == "all" else [args.enclave]:
             print(f"enclave {name}: ok ({check_enclave(args.dir, name)})")
         return 0
-    if not args.valid_days > 0:
-        raise ConfigError(f"--valid-days: expected a number > 0, got {args.valid_days}")
+    from wingtunnel.cli._options import number
+
+    number("--valid-days", args.valid_days, gt=0, le=MAX_VALID_DAYS)
     if args.action == "create-keystore":
-        from wingtunnel.cli._paths import output_dir
+        from wingtunnel.cli._options import output_dir
 
         output_dir(args.dir, "create-keystore")
         path = keystore.create_keystore(args.dir, valid_days=args.valid_days)

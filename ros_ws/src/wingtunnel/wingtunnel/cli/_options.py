@@ -1,15 +1,29 @@
-"""Output paths of the commands, checked before any computation (a one-line error instead of a traceback
-after minutes of work). What these cheap checks cannot see (a full disk, /proc) is an ``OSError`` with a
-file name, which :func:`wingtunnel.cli.main.main` turns into one line as well."""
+"""Command-line values checked before any computation, with one line naming the option and the value typed:
+numbers (:func:`number`: finite, within range) and output paths (:func:`output_file`, :func:`output_dir`;
+a one-line error instead of a traceback after minutes of work). What these cheap checks cannot see (a full
+disk, /proc) is an ``OSError`` with a file name, which :func:`wingtunnel.cli.main.main` turns into one line
+as well."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 from wingtunnel.errors import ConfigError
 
-__all__ = ["output_dir", "output_file"]
+__all__ = ["number", "output_dir", "output_file"]
+
+
+def number(option: str, value: Any, kind: type = float, *, gt: float | None = None, ge: float | None = None,
+           lt: float | None = None, le: float | None = None) -> Any:
+    """``value`` of the numeric option ``option`` (``None``: not given, returned as is), refused unless finite
+    and within ``bounds`` (``gt``, ``ge``, ``lt``, ``le``): ``--jobs: expected an integer >= 0, got -1``."""
+    from wingtunnel.config.schema import Field, validate
+
+    if value is None:
+        return None
+    return validate({option: value}, (Field(option, kind, gt=gt, ge=ge, lt=lt, le=le),))[option]
 
 
 def _writable_dir(d: Path, option: str, text: str) -> None:
