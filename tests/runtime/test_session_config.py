@@ -201,3 +201,53 @@ def test_the_stopper_model_override_is_refused_in_a_session(tmp_path: Path) -> N
     assert "\n" not in str(exc.value)
     assert load_session(None, {"model_overrides": {"stopper_mass_kg": 1.0}})["model_overrides"] == {
         "stopper_mass_kg": 1.0}
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--no-bag", "--report"], "--report: needs the session's bag"),
+        (["--bag", "{tmp}/b", "--no-bag"], "--bag {tmp}/b: contradicts --no-bag"),
+        (["--report-out", "{tmp}/r"], "--report-out {tmp}/r: applies with --report only"),
+        (["--foxglove-host", "127.0.0.2"], "--foxglove-host 127.0.0.2: applies with --foxglove only"),
+        (["--foxglove", "8799", "--foxglove-host", "0.0.0.0"],
+         "--foxglove-host 0.0.0.0: expected a loopback"),
+        (["--foxglove", "70000"], "--foxglove 70000: expected a port 0..65535"),
+        (["--report", "--report-out", "{tmp}/f/r"], "--report-out: cannot write {tmp}/f/r"),
+        (["{tmp}/nobag.yaml", "--report"], "--report: needs the session's bag, and the session file records"),
+    ],
+)
+def test_contradictory_session_options_are_refused_before_anything_starts(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, args: list[str],
+        needle: str) -> None:
+    """--no-bag --report ran the whole session, then said there was no report; --bag with --no-bag,
+    --report-out without --report and --foxglove-host without --foxglove were ignored; a remote host's
+    error named allow_remote=True, which the CLI does not have (review)."""
+    import wingtunnel.nodes.session_run as session_run
+
+    def never(*a: object, **k: object) -> None:
+        raise AssertionError("the session started")
+
+    monkeypatch.setattr(session_run, "run_session", never)
+    (tmp_path / "f").write_text("x\n")
+    (tmp_path / "nobag.yaml").write_text("backend: inproc\nbag: {enabled: false}\n")
+    argv = ["session", *(a.format(tmp=tmp_path) for a in args)]
+    if not argv[1].endswith(".yaml"):
+        argv[1:1] = ["--backend", "inproc"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle.format(tmp=tmp_path) in err and "allow_remote" not in err
+
+
+def test_session_bag_dir_records_even_where_the_file_records_no_bag(tmp_path: Path) -> None:
+    import argparse
+
+    from wingtunnel.cli.session import add_arguments, overrides_from_args
+
+    p = argparse.ArgumentParser()
+    add_arguments(p)
+    f = tmp_path / "nobag.yaml"
+    f.write_text("bag: {enabled: false}\n")
+    args = p.parse_args([str(f), "--bag", str(tmp_path / "b")])
+    cfg = load_session(f, overrides_from_args(args))
+    assert cfg["bag"] == {"enabled": True, "dir": str(tmp_path / "b")}

@@ -10,6 +10,7 @@ from typing import Any
 HELP = "run a closed-loop session (plant_sim, controller, stopper; separate processes on dds) and record it"
 
 GUSTS = ("none", "white", "dryden", "one-minus-cosine", "sine")
+DEFAULT_HOST = "127.0.0.1"  # wingtunnel.live.server.DEFAULT_HOST (not imported: --help stays fast)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -36,13 +37,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gust", choices=GUSTS, default=None, help="gust type")
     p.add_argument("--seed", type=int, default=None, help="seed of gusts and sensor noise")
     p.add_argument(
-        "--bag", default=None, metavar="DIR", help="bag directory (default: ./bags/<YYYYmmdd-HHMMSS>)"
+        "--bag", default=None, metavar="DIR",
+        help="record the bag in DIR (default: the file's; ./bags/<YYYYmmdd-HHMMSS>)"
     )
     p.add_argument("--no-bag", action="store_true", help="do not record")
     p.add_argument(
         "--report", action="store_true", help="write a report (PNG + HTML) from the bag afterwards"
     )
-    p.add_argument("--report-out", default=None, metavar="DIR", help="report directory (default: the bag's)")
+    p.add_argument("--report-out", default=None, metavar="DIR",
+                   help="report directory, with --report (default: the bag's)")
     p.add_argument(
         "--foxglove",
         nargs="?",
@@ -52,9 +55,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="PORT",
         help="live view: serve the session to Foxglove on ws://HOST:PORT (default 8765)",
     )
-    p.add_argument("--foxglove-host", default="127.0.0.1", help="live view address (loopback by default)")
+    p.add_argument("--foxglove-host", default=None, metavar="HOST",
+                   help="live view address, with --foxglove: a loopback one (default 127.0.0.1)")
     p.add_argument("--secure", default=None, metavar="KEYSTORE",
-                   help="DDS Security: every process in its enclave of KEYSTORE, enforced (rclpy backend)")
+                   help="DDS Security: every process in its enclave of KEYSTORE, enforced (dds backend, "
+                   "after ./dev.sh setup --secure, or rclpy; not inproc)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
 
@@ -97,8 +102,9 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
     if args.gust is not None:
         o["gust"] = {"type": args.gust}
     bag: dict[str, Any] = {}
-    if args.bag is not None:
+    if args.bag is not None:  # where to record: also when the file records no bag
         bag["dir"] = args.bag
+        bag["enabled"] = True
     if args.no_bag:
         bag["enabled"] = False
     if bag:
@@ -106,6 +112,33 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
     if args.secure is not None:
         o["security"] = {"keystore": args.secure}
     return o
+
+
+def check_options(args: argparse.Namespace) -> None:
+    """Refuse options that contradict each other or apply only with another one, before anything starts
+    (they were ignored, or --no-bag --report ran the whole session to say there was no report)."""
+    from wingtunnel.errors import ConfigError
+
+    if args.no_bag and args.bag is not None:
+        raise ConfigError(f"--bag {args.bag}: contradicts --no-bag")
+    if args.no_bag and args.report:
+        raise ConfigError("--report: needs the session's bag, and --no-bag records none")
+    if args.report_out is not None and not args.report:
+        raise ConfigError(f"--report-out {args.report_out}: applies with --report only")
+    if args.foxglove_host is not None and args.foxglove is None:
+        raise ConfigError(f"--foxglove-host {args.foxglove_host}: applies with --foxglove only")
+    if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
+        raise ConfigError(f"--foxglove {args.foxglove}: expected a port 0..65535")
+    if args.foxglove_host is not None:
+        from wingtunnel.live.server import is_loopback
+
+        if not is_loopback(args.foxglove_host):
+            raise ConfigError(f"--foxglove-host {args.foxglove_host}: expected a loopback address "
+                              "(127.0.0.1, ::1, localhost): the live view has no authentication")
+    if args.report_out is not None:
+        from wingtunnel.cli._options import output_dir
+
+        output_dir(args.report_out, "--report-out")
 
 
 def resolve_backend(name: str) -> str:
@@ -210,8 +243,10 @@ def format_summary(s: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from wingtunnel.config.session import load_session
+    from wingtunnel.errors import ConfigError
     from wingtunnel.nodes.session_run import run_session
 
+    check_options(args)
     o = overrides_from_args(args)
     ramp = o.get("airspeed", {}).get("ramp_end_s") == -1.0
     if ramp:
@@ -219,6 +254,9 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_session(args.session, o)
     if ramp:
         cfg["airspeed"]["ramp_end_s"] = cfg["duration_s"]
+    if args.report and not cfg["bag"]["enabled"]:
+        raise ConfigError("--report: needs the session's bag, and the session file records none "
+                          "(bag.enabled: false; give --bag DIR)")
     backend = resolve_backend(cfg["backend"])
     from wingtunnel.nodes.session_run import limit_warnings
 
@@ -227,7 +265,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"wingtunnel session: warning: {w}", file=sys.stderr)
     bar = _Bar()
     try:
-        live = None if args.foxglove is None else (args.foxglove, args.foxglove_host)
+        live = None if args.foxglove is None else (args.foxglove, args.foxglove_host or DEFAULT_HOST)
         summary = run_session(cfg, backend, progress=bar, live=live)
     finally:
         bar.done()

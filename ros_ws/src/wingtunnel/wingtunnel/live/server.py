@@ -27,7 +27,7 @@ from typing import Any
 from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import typestore
 
-__all__ = ["BACKLOG_MESSAGES", "DEFAULT_HOST", "DEFAULT_PORT", "LiveServer"]
+__all__ = ["BACKLOG_MESSAGES", "DEFAULT_HOST", "DEFAULT_PORT", "LiveServer", "is_loopback"]
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
@@ -39,14 +39,18 @@ stall the bridge forwards what its readers buffered in one burst; 1024 is half a
 lasers, and bursts of that size were lost whole. 32768 is ~16 s of them (~3 MB per client at most)."""
 
 
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` is a loopback address (or ``localhost``)."""
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return host == "localhost"
+
+
 def _check_host(host: str, allow_remote: bool) -> None:
     if allow_remote:
         return
-    try:
-        loopback = ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        loopback = host == "localhost"
-    if not loopback:
+    if not is_loopback(host):
         raise ConfigError(f"foxglove host {host!r}: only loopback addresses (127.0.0.1, ::1, localhost) "
                           f"are allowed unless allow_remote=True")
 
