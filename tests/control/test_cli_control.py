@@ -167,3 +167,85 @@ def test_cost_curves_numeric_options_are_finite_and_in_range(tmp_path, capsys, o
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"error: {option}: expected" in err and value in err
     assert not png.exists()
+
+
+TS_DESIGN = ["design", "typical-section", "--aero", "unsteady", "--airspeed-m-s", "1.71", "--actuators",
+             "strain_bending", "--rho", "1e-2"]
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        ([*TS_DESIGN, "--stopper", "deployed"], "--stopper deployed: model typical-section has no flutter"),
+        (["cost-curves", "typical-section", "--stopper", "deployed", "--plot", "{tmp}/c.png"],
+         "--stopper deployed: model typical-section has no flutter"),
+        (["cost-curves", "typical-section", "--sensors", "nosuch", "--plot", "{tmp}/c.png"],
+         "--sensors nosuch: applies with --lqg-noise-percent only"),
+        (["cost-curves", "typical-section", "--sensors", "nosuch", "--lqg-noise-percent", "5", "--plot",
+          "{tmp}/c.png"], "--sensors: unknown sensor 'nosuch'"),
+    ],
+)
+def test_options_that_would_not_change_the_result_are_refused(tmp_path, capsys, args, needle) -> None:
+    """--stopper deployed on a model without a stopper gave the stowed results labelled deployed, and
+    cost-curves --sensors without --lqg-noise-percent was ignored (review)."""
+    assert main([a.format(tmp=tmp_path) for a in args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err
+    assert not (tmp_path / "c.png").exists()
+
+
+def test_stopper_deployed_is_taken_for_a_wing_with_a_stopper() -> None:
+    from wingtunnel.cli._control_args import check_stopper
+    from wingtunnel.model.registry import load_model
+
+    check_stopper(load_model("wing-baseline"), "deployed", 48.0)  # its state space depends on the position
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "needle"),
+    [
+        ("--max-airspeed-m-s", "1.5",
+         "--max-airspeed-m-s 1.5: expected a limit above the design airspeed 1.71"),
+        ("--max-airspeed-m-s", "1.71", "--max-airspeed-m-s 1.71: expected a limit above the design airspeed"),
+        ("--max-airspeed-m-s", "-1", "--max-airspeed-m-s: expected a number > 0, got -1"),
+        ("--gust-airspeed-m-s", "-5", "--gust-airspeed-m-s: expected a number > 0, got -5"),
+        ("--gust-rms-deg", "-1", "--gust-rms-deg: expected a number >= 0"),
+        ("--rate-hz", "nan", "--rate-hz: expected a number >= 100 and <= 2000, got nan"),
+        ("--sensor-noise", "-1", "--sensor-noise: expected a number > 0, got -1"),
+        ("--model-error", "inf", "--model-error: expected a number >= 0, got inf"),
+        ("--sensors", "zz", "--sensors: unknown sensor 'zz'"),
+    ],
+)
+def test_design_errors_name_the_option_and_the_value_typed(capsys, option, value, needle) -> None:
+    """--max-airspeed-m-s below the design airspeed reported the lower stability bound as the closed-loop
+    flutter speed; the messages named design keys (airspeed_m_s, gust_rms_rad) and derived values (-0.01745
+    rad for -1 deg, -1/60 for a limit of -1) instead of the options typed (review)."""
+    assert main([*TS_DESIGN, option, value]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err
+
+
+def test_design_max_airspeed_above_the_design_airspeed_bounds_the_search(capsys) -> None:
+    assert main([*TS_DESIGN, "--max-airspeed-m-s", "2.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["flutter_search_limit_m_s"] == 2.5
+    up = out["closed_loop_flutter_speed_m_s"]
+    assert up is None or out["airspeed_m_s"] < up <= 2.5
+
+
+def test_cost_curves_without_json_says_where_the_plot_went(tmp_path, capsys) -> None:
+    """Without --json cost-curves printed nothing (review)."""
+    png = tmp_path / "c.png"
+    assert main(["cost-curves", "typical-section", "--actuators", "strain_bending,le_flap",
+                 "--points-per-decade", "1", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert str(png) in out and "3 cost curves" in out and png.is_file()
+
+
+def test_cost_curves_help_says_what_the_default_airspeed_is(capsys) -> None:
+    """The help read '... typical section 1.71, design point 1; else ...' (review)."""
+    with pytest.raises(SystemExit):
+        main(["cost-curves", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "design point 1" not in text and "0.99 x the open-loop flutter speed" in text
+    assert "--sensors S[,S...] LQG sensors, with --lqg-noise-percent" in text

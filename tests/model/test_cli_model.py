@@ -122,3 +122,26 @@ def test_flutter_plot_that_cannot_be_written_is_refused_before_the_sweep(
     assert main(["flutter", "typical-section", "--plot", str(png), "--speeds", "20"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"--plot: cannot write {png}" in err
+
+
+def _help(capsys: pytest.CaptureFixture[str], command: str) -> str:
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    assert exc.value.code == 0
+    return " ".join(capsys.readouterr().out.split())  # argparse wraps lines
+
+
+def test_modes_offers_no_sweep_option_and_both_have_meaningful_metavars(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """modes took --max-speed-m-s -5 and ignored it; the metavars read STOPPER, AIR, FIBER (review)."""
+    modes = _help(capsys, "modes")
+    assert "--max-speed-m-s" not in modes
+    for text in ("--stopper {stowed,deployed}", "--aero {steady,unsteady}", "--air-density-kg-m3 RHO",
+                 "--fiber-deg DEG", "--stopper-mass-kg KG"):
+        assert text in modes
+    assert "STOPPER" not in modes and " AIR " not in modes
+    assert "--max-speed-m-s U" in _help(capsys, "flutter")
+    with pytest.raises(SystemExit) as exc:
+        main(["modes", "wing-baseline", "--max-speed-m-s", "-5"])
+    assert exc.value.code == 2
+    assert "unrecognized arguments: --max-speed-m-s" in capsys.readouterr().err

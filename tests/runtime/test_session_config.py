@@ -251,3 +251,12 @@ def test_session_bag_dir_records_even_where_the_file_records_no_bag(tmp_path: Pa
     args = p.parse_args([str(f), "--bag", str(tmp_path / "b")])
     cfg = load_session(f, overrides_from_args(args))
     assert cfg["bag"] == {"enabled": True, "dir": str(tmp_path / "b")}
+
+
+def test_session_help_says_which_backends_are_secure(capsys: pytest.CaptureFixture[str]) -> None:
+    """--secure's help said '(rclpy backend)', while dds is the default and supported (docs/security.md)."""
+    with pytest.raises(SystemExit):
+        main(["session", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    secure = text[text.rindex("--secure KEYSTORE"):]
+    assert "(rclpy backend)" not in text and "dds backend" in secure[:200] and "not inproc" in secure[:200]

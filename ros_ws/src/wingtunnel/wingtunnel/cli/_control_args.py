@@ -4,19 +4,22 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
-from wingtunnel.errors import ConfigError
+from wingtunnel.errors import ConfigError, WingtunnelError
 
-__all__ = ["add_model_arguments", "model_overrides", "parse_airspeeds", "parse_list"]
+__all__ = ["add_model_arguments", "check_stopper", "model_overrides", "named_options", "parse_airspeeds",
+           "parse_list"]
 
 
 def add_model_arguments(p: argparse.ArgumentParser) -> None:
     """CONFIG and the common model overrides."""
     p.add_argument("config", metavar="CONFIG",
                    help="built-in model name (typical-section, wing-baseline, ...) or a YAML file")
-    p.add_argument("--fiber-deg", type=float, help="override the ply fiber angle")
-    p.add_argument("--sweep-deg", type=float, help="override the geometric sweep")
+    p.add_argument("--fiber-deg", type=float, metavar="DEG", help="override the ply fiber angle")
+    p.add_argument("--sweep-deg", type=float, metavar="DEG", help="override the geometric sweep")
     p.add_argument("--aero", choices=["steady", "unsteady"], help="typical section aerodynamics")
 
 
@@ -58,3 +61,31 @@ def parse_airspeeds(text: str) -> list[float]:
     if not all(math.isfinite(v) and v > 0 for v in vals):
         raise ConfigError(f"--airspeed-m-s: expected airspeeds > 0, got {text!r}")
     return vals
+
+
+def check_stopper(model: Any, stopper: str, airspeed: float) -> None:
+    """Refuse ``--stopper deployed`` for a model whose state space does not depend on the stopper position
+    (the typical section, the plate, a beam): its results are the stowed ones, labelled deployed."""
+    if stopper != "deployed":
+        return
+    import numpy as np
+
+    a = model.state_space(airspeed, stopper_position=0.0)
+    b = model.state_space(airspeed, stopper_position=1.0)
+    if all(np.array_equal(getattr(a, m), getattr(b, m)) for m in ("A", "B", "G", "C", "D")):
+        raise ConfigError(f"--stopper deployed: model {model.name} has no flutter stopper (its state space "
+                          "does not depend on the stopper position)")
+
+
+@contextmanager
+def named_options(*keys: str) -> Iterator[None]:
+    """Report an error about the design key ``keys[i]`` (``sensors: unknown sensor 'x'; known: ...``) as one
+    about the option the user typed (``--sensors: ...``)."""
+    try:
+        yield
+    except WingtunnelError as exc:
+        msg = str(exc)
+        for key in keys:
+            if msg.startswith(f"{key}:"):
+                raise ConfigError(f"--{key.replace('_', '-')}{msg[len(key):]}") from None
+        raise

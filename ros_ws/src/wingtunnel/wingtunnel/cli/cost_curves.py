@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 
-from wingtunnel.cli._control_args import add_model_arguments, model_overrides, parse_list
+from wingtunnel.cli._control_args import (
+    add_model_arguments,
+    check_stopper,
+    model_overrides,
+    named_options,
+    parse_list,
+)
 from wingtunnel.cli._options import number, output_file
 
 _RHO_DECADES = (-30, 30)  # log10 rho: beyond, the Riccati equations lose every digit
@@ -16,11 +22,14 @@ HELP = "state cost vs control cost over a rho sweep for all actuator combination
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_model_arguments(p)
     p.add_argument("--airspeed-m-s", type=float, metavar="U",
-                   help="airspeed (default: typical section 1.71, design point 1; else 0.99 x flutter speed)")
-    p.add_argument("--stopper", choices=["stowed", "deployed"], default="stowed")
+                   help="airspeed (default: 0.99 x the open-loop flutter speed; the typical section: 1.71, "
+                   "non-dimensional, the thesis's first design point)")
+    p.add_argument("--stopper", choices=["stowed", "deployed"], default="stowed",
+                   help="stopper position (deployed: wing models with a flutter stopper; default stowed)")
     p.add_argument("--lqg-noise-percent", type=float, metavar="N",
                    help="LQG with measurement noise N %% of each sensor maximum (default: LQR)")
-    p.add_argument("--sensors", metavar="S[,S...]", help="LQG sensors (default: all)")
+    p.add_argument("--sensors", metavar="S[,S...]",
+                   help="LQG sensors, with --lqg-noise-percent (default: all)")
     p.add_argument("--actuators", metavar="A[,A...]", help="actuators to combine (default: all)")
     p.add_argument("--rho-decades", metavar="HI:LO", default=None,
                    help="log10 rho range (default 2:-8 as the thesis; 2:-16 when perf outputs are in metres)")
@@ -43,6 +52,9 @@ def run(args: argparse.Namespace) -> int:
     number("--points-per-decade", args.points_per_decade, int, ge=1, le=100)
     number("--airspeed-m-s", args.airspeed_m_s, ge=0)
     number("--lqg-noise-percent", args.lqg_noise_percent, gt=0)
+    if args.sensors is not None and args.lqg_noise_percent is None:
+        raise ConfigError(f"--sensors {args.sensors}: applies with --lqg-noise-percent only (the LQR curves "
+                          "use the full state)")
     model = load_model(args.config, model_overrides(args))
     sp = 1.0 if args.stopper == "deployed" else 0.0
     if args.airspeed_m_s is not None:
@@ -54,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
         if uf is None:
             raise ConfigError("--airspeed-m-s: no flutter below 200 m/s to default to; give one")
         u = 0.99 * uf
+    check_stopper(model, args.stopper, u)
     ss = model.state_space(u, stopper_position=sp)
     metres = all(s.unit == "m" for s in ss.outputs if s.name.startswith("perf_"))
     text = args.rho_decades or ("2:-16" if metres else "2:-8")
@@ -68,8 +81,9 @@ def run(args: argparse.Namespace) -> int:
     kw: dict[str, object] = {}
     if args.lqg_noise_percent is not None:
         kw = {"noise_percent": args.lqg_noise_percent, "sensors": parse_list(args.sensors, "sensors")}
-    curves = cost_curves(ss, parse_list(args.actuators, "actuators"), rhos, **kw)
-    ref = cost_curves(ss, parse_list(args.actuators, "actuators"), rhos) if kw else []
+    with named_options("actuators", "sensors"):
+        curves = cost_curves(ss, parse_list(args.actuators, "actuators"), rhos, **kw)
+        ref = cost_curves(ss, parse_list(args.actuators, "actuators"), rhos) if kw else []
     method = (f"LQG, {args.lqg_noise_percent:g} % measurement noise" if kw else "LQR (full state)")
     unit = "" if model.speed_unit == "nondim" else " m/s"
     title = (f"{model.name}: cost curves at U = {u:.4g}{unit}, {args.stopper} stopper, {method}; "
@@ -81,4 +95,9 @@ def run(args: argparse.Namespace) -> int:
                           "stopper": args.stopper, "method": "lqg" if kw else "lqr",
                           "noise_percent": args.lqg_noise_percent, "plot": str(path),
                           "curves": [c.to_json() for c in curves]}))
+    else:
+        n = len(curves)
+        print(f"{model.name}: {n} cost curve{'s' if n != 1 else ''} (one per actuator combination), "
+              f"{method}, U = {u:.4g}{unit}, {args.stopper} stopper, {len(rhos)} rho values "
+              f"1e{hi:g} ... 1e{lo:g}; plot: {path}")
     return 0

@@ -7,8 +7,15 @@ import json
 import sys
 from typing import Any
 
-from wingtunnel.cli._control_args import add_model_arguments, model_overrides, parse_airspeeds, parse_list
-from wingtunnel.cli._options import output_file
+from wingtunnel.cli._control_args import (
+    add_model_arguments,
+    check_stopper,
+    model_overrides,
+    named_options,
+    parse_airspeeds,
+    parse_list,
+)
+from wingtunnel.cli._options import number, output_file
 
 HELP = "design an LQG compensator (or a gain schedule with --out) and report flutter/gust figures"
 
@@ -27,15 +34,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "commands "
                         "stay within the limits at 3 sigma (docs/control.md)")
     p.add_argument("--stopper", choices=["stowed", "deployed"], default="stowed",
-                   help="stopper configuration of the single design (a schedule has both)")
-    p.add_argument("--gust-airspeed-m-s", type=float, help="where to evaluate the gust reduction "
-                   "(default: the design airspeed if subcritical, else 90 %% of the open-loop flutter speed)")
-    p.add_argument("--max-airspeed-m-s", type=float, help="flutter search limit (default 3x design airspeed)")
-    p.add_argument("--gust-rms-deg", type=float,
+                   help="stopper configuration of the single design (a schedule has both; deployed: wing "
+                   "models with a flutter stopper)")
+    p.add_argument("--gust-airspeed-m-s", type=float, metavar="U",
+                   help="where to evaluate the gust reduction (default: the design airspeed if "
+                   "subcritical, else 90 %% of the open-loop flutter speed)")
+    p.add_argument("--max-airspeed-m-s", type=float, metavar="U",
+                   help="flutter search limit, above the design airspeed (default 3x design airspeed)")
+    p.add_argument("--gust-rms-deg", type=float, metavar="DEG",
                    help="RMS gust angle of attack, white to 50 Hz (default: wing 0.1, typical section 1)")
-    p.add_argument("--sensor-noise", type=float, help="laser noise RMS per sample in the sensor unit "
-                   "(default 5e-5 m)")
-    p.add_argument("--model-error", type=float, default=0.05,
+    p.add_argument("--sensor-noise", type=float, metavar="RMS",
+                   help="laser noise RMS per sample in the sensor unit (default 5e-5 m)")
+    p.add_argument("--model-error", type=float, default=0.05, metavar="FRACTION",
                    help="model-error process noise, fraction of each actuator maximum (default 0.05)")
     p.add_argument("--out", metavar="FILE", help="write a gain schedule (stowed and deployed) to FILE.npz")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -44,16 +54,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import math
 
-    from wingtunnel.control.autorho import choose_rho
-    from wingtunnel.control.design import DesignParameters, design_lqg
-    from wingtunnel.control.performance import design_figures
-    from wingtunnel.control.schedule import build_schedule, save_schedule
-    from wingtunnel.control.suppression import Sampling, predicted_pair
-    from wingtunnel.control.weights import gust_rms_rad
     from wingtunnel.errors import ConfigError
     from wingtunnel.model.registry import load_model
 
     speeds = parse_airspeeds(args.airspeed_m_s)
+    number("--rate-hz", args.rate_hz, ge=100, le=2000)
+    number("--gust-airspeed-m-s", args.gust_airspeed_m_s, gt=0)
+    number("--max-airspeed-m-s", args.max_airspeed_m_s, gt=0)
+    number("--gust-rms-deg", args.gust_rms_deg, ge=0, le=round(math.degrees(0.5), 1))  # session: <= 0.5 rad
+    number("--sensor-noise", args.sensor_noise, gt=0)
+    number("--model-error", args.model_error, ge=0)
+    u_fig = speeds[len(speeds) // 2]  # the figures' design point (a schedule's middle airspeed)
+    if args.max_airspeed_m_s is not None and not args.max_airspeed_m_s > u_fig:  # the search runs upwards
+        raise ConfigError(f"--max-airspeed-m-s {args.max_airspeed_m_s:g}: expected a limit above the design "
+                          f"airspeed {u_fig:g} (the closed-loop flutter search runs up from it)")
     if args.out:  # save_schedule appends .npz
         output_file(args.out if args.out.endswith(".npz") else args.out + ".npz", "--out")
     rho_auto = str(args.rho).strip().lower() == "auto"
@@ -64,11 +78,34 @@ def run(args: argparse.Namespace) -> int:
     if not (rho_auto or (math.isfinite(rho) and rho > 0)):
         raise ConfigError(f"--rho: expected a number > 0 or 'auto', got {args.rho!r}")
     model = load_model(args.config, model_overrides(args))
+    check_stopper(model, args.stopper, u_fig)
     rho_note = None
     if rho_auto and model.speed_unit == "nondim":  # the auto criterion is the simulated wing's
         rho_auto, rho_note = False, "rho auto applies to the wing models; the typical section uses 1e-4"
     if len(speeds) > 1 and not args.out:
         raise ConfigError("--airspeed-m-s: a range U0:U1:N needs --out FILE (a gain schedule)")
+    with named_options("actuators", "sensors"):
+        result = _design(args, model, speeds, u_fig, rho, rho_auto, rho_note)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for k, v in result.items():
+            print(f"{k}: {v}")
+    return 0
+
+
+def _design(args: argparse.Namespace, model: Any, speeds: list[float], u_fig: float, rho: float,
+            rho_auto: bool, rho_note: str | None) -> dict[str, Any]:
+    """The design (or schedule) and its figures as the JSON result."""
+    import math
+
+    from wingtunnel.control.autorho import choose_rho
+    from wingtunnel.control.design import DesignParameters, design_lqg
+    from wingtunnel.control.performance import design_figures
+    from wingtunnel.control.schedule import build_schedule, save_schedule
+    from wingtunnel.control.suppression import Sampling, predicted_pair
+    from wingtunnel.control.weights import gust_rms_rad
+
     acts = parse_list(args.actuators, "actuators") or []
     sensors = parse_list(args.sensors, "sensors")
     params = DesignParameters(
@@ -87,9 +124,6 @@ def run(args: argparse.Namespace) -> int:
                               "interpolation": sched.header["interpolation"]}
         if rho_auto:
             result["schedule"]["rho_auto"] = sched.header["rho_auto"]
-        u_fig = speeds[len(speeds) // 2]
-    else:
-        u_fig = speeds[0]
     if rho_auto:
         design, choice = choose_rho(model, u_fig, params, stopper_position=stopper_pos)
         result["rho_auto"] = choice.as_dict()
@@ -111,9 +145,4 @@ def run(args: argparse.Namespace) -> int:
     else:  # what a session at the gust airspeed measures (plant, gust and lasers at the simulator's defaults)
         sampling = Sampling(gust_rms_rad=gust_rms_rad(ss, params.gust_rms_rad))
         result["prediction"] = predicted_pair(model, ug, sampling, design, stopper_position=stopper_pos)
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for k, v in result.items():
-            print(f"{k}: {v}")
-    return 0
+    return result

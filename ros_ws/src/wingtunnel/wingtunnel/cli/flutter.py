@@ -31,6 +31,9 @@ _DEFAULT_MAX_M_S = 150.0
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_model_arguments(p)
+    p.add_argument("--max-speed-m-s", dest="max_speed", type=float, default=None, metavar="U",
+                   help="upper end of the airspeed sweep (non-dimensional U/(b omega_alpha) for the typical "
+                        "section)")
     p.add_argument("--plot", metavar="FILE.png", default=None,
                    help="write V-g and V-f diagrams and the root locus to this PNG")
     p.add_argument("--speeds", type=int, default=400, metavar="N",

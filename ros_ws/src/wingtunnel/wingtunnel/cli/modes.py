@@ -16,29 +16,27 @@ HELP = "natural frequencies of a model (built-in name or YAML file)"
 
 __all__ = ["HELP", "add_arguments", "add_model_arguments", "model_from_args", "overrides_from_args", "run"]
 
-#: CLI option -> override key of wingtunnel.model.registry.load_model
-_OPTIONS: tuple[tuple[str, str, Any, str], ...] = (
-    ("--fiber-deg", "fiber_deg", float, "ply angle of the [theta/theta/0]s laminate [deg] (plate, wing)"),
-    ("--sweep-deg", "sweep_deg", float, "geometric sweep, positive aft [deg] (plate, wing, beam)"),
-    ("--taper", "taper", float, "taper ratio tip/root chord (wing)"),
-    ("--stopper", "stopper", str, "flutter-stopper position: stowed or deployed (wing)"),
-    ("--stopper-mass-kg", "stopper_mass_kg", float, "flutter-stopper mass [kg] (wing)"),
-    ("--air-density-kg-m3", "air_density_kg_m3", float, "air density [kg/m^3]"),
-    ("--aero", "aero", str, "typical section aerodynamics: steady or unsteady"),
+#: CLI option -> override key of wingtunnel.model.registry.load_model, type, metavar, help
+_OPTIONS: tuple[tuple[str, str, Any, str, str], ...] = (
+    ("--fiber-deg", "fiber_deg", float, "DEG",
+     "ply angle of the [theta/theta/0]s laminate [deg] (plate, wing)"),
+    ("--sweep-deg", "sweep_deg", float, "DEG", "geometric sweep, positive aft [deg] (plate, wing, beam)"),
+    ("--taper", "taper", float, "RATIO", "taper ratio tip/root chord (wing)"),
+    ("--stopper", "stopper", str, "{stowed,deployed}", "flutter-stopper position (wing)"),
+    ("--stopper-mass-kg", "stopper_mass_kg", float, "KG", "flutter-stopper mass [kg] (wing)"),
+    ("--air-density-kg-m3", "air_density_kg_m3", float, "RHO", "air density [kg/m^3]"),
+    ("--aero", "aero", str, "{steady,unsteady}", "typical section aerodynamics"),
 )
 
 _CHOICES = {"stopper": ("stowed", "deployed"), "aero": ("steady", "unsteady")}
 
 
 def add_model_arguments(p: argparse.ArgumentParser) -> None:
-    """CONFIG and the model options common to ``modes`` and ``flutter``."""
+    """CONFIG and the model options common to ``modes`` and ``flutter`` (the sweep's are flutter's own)."""
     p.add_argument("config", metavar="CONFIG",
                    help="built-in name (typical-section, plate-3x12, wing-ch5, wing-baseline) or YAML path")
-    for flag, key, kind, text in _OPTIONS:
-        p.add_argument(flag, dest=key, type=kind, default=None, metavar=key.split("_")[0].upper(), help=text)
-    p.add_argument("--max-speed-m-s", dest="max_speed", type=float, default=None, metavar="V",
-                   help="upper end of the airspeed sweep (non-dimensional U/(b omega_alpha) for the typical "
-                        "section)")
+    for flag, key, kind, metavar, text in _OPTIONS:
+        p.add_argument(flag, dest=key, type=kind, default=None, metavar=metavar, help=text)
     p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
 
 
@@ -51,7 +49,7 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
     from wingtunnel.errors import ConfigError
 
     out: dict[str, Any] = {}
-    for flag, key, kind, _ in _OPTIONS:
+    for flag, key, kind, _, _ in _OPTIONS:
         value = getattr(args, key, None)
         if value is None:
             continue
