@@ -260,3 +260,17 @@ def test_session_help_says_which_backends_are_secure(capsys: pytest.CaptureFixtu
     text = " ".join(capsys.readouterr().out.split())
     secure = text[text.rindex("--secure KEYSTORE"):]
     assert "(rclpy backend)" not in text and "dds backend" in secure[:200] and "not inproc" in secure[:200]
+
+
+def test_a_validated_session_written_back_to_a_file_validates_again(tmp_path: Path) -> None:
+    """Tools and tests write a validated session (every key of every airspeed kind and gust type filled in
+    with its default) back to a file: the check of keys of another kind lets defaults through."""
+    import json
+
+    import yaml
+
+    cfg = load_session(None, {"airspeed": {"kind": "ramp", "start_m_s": 40.0, "end_m_s": 50.0},
+                              "gust": {"type": "dryden", "sigma_m_s": 1.0}})
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump(json.loads(json.dumps(cfg))))
+    assert load_session(f) == cfg

@@ -175,17 +175,26 @@ KIND_KEYS: dict[str, tuple[str, dict[str, tuple[str, ...]]]] = {
 }
 
 
+#: The fields of the sections in :data:`KIND_KEYS`.
+SECTION_FIELDS: dict[str, tuple[Field, ...]] = {
+    f.name: f.fields for f in SESSION_SCHEMA if f.name in KIND_KEYS and f.fields is not None
+}
+
+
 def _check_kind_keys(data: Mapping[str, Any], cfg: dict[str, Any]) -> None:
     """Refuse a key given (in the file, before defaults) for another airspeed kind or gust type than the one
-    chosen: it would be ignored (a ramp's start_m_s without kind: ramp ran at the constant default)."""
+    chosen: it would be ignored (a ramp's start_m_s without kind: ramp ran at the constant default). A key at
+    its default value is let through, so that a validated session (every key filled in, as tools and tests
+    write it back to a file) validates again."""
     for section, (disc, applies) in KIND_KEYS.items():
         raw = data.get(section)
         if not isinstance(raw, Mapping):
             continue
         chosen = cfg[section][disc]
+        defaults = {f.name: f.default for f in SECTION_FIELDS[section]}
         for key in raw:
             kinds = applies.get(key)
-            if kinds is not None and chosen not in kinds:
+            if kinds is not None and chosen not in kinds and cfg[section][key] != defaults[key]:
                 which = " or ".join(repr(k) for k in kinds)
                 given = "" if disc in raw else " (the default)"
                 raise ConfigError(
