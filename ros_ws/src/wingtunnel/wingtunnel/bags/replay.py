@@ -346,8 +346,9 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
         raise ConfigError(f"--backend: expected inproc or dds, got {backend!r}")
     for name, keys in (param_overrides or {}).items():  # a typo must not replay unchanged as "identical"
         if name not in nodes:
+            can = ", ".join(sorted(REPLAYABLE_NODES))
             raise ConfigError(f"--param {name}.{next(iter(keys), '')}: {name!r} is not replayed (--nodes "
-                              f"{', '.join(nodes)}); nodes that can be: {', '.join(sorted(REPLAYABLE_NODES))}")
+                              f"{', '.join(nodes)}); nodes that can be: {can}")
         known = {f.name for f in importlib.import_module(REPLAYABLE_NODES[name]).PARAMETERS}
         for key in keys:
             if key not in known:

@@ -31,6 +31,9 @@ _DEFAULT_MAX_M_S = 150.0
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_model_arguments(p)
+    p.add_argument("--max-speed-m-s", dest="max_speed", type=float, default=None, metavar="U",
+                   help="upper end of the airspeed sweep (non-dimensional U/(b omega_alpha) for the typical "
+                        "section)")
     p.add_argument("--plot", metavar="FILE.png", default=None,
                    help="write V-g and V-f diagrams and the root locus to this PNG")
     p.add_argument("--speeds", type=int, default=400, metavar="N",
@@ -125,11 +128,11 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--speeds: expected an integer >= 10, got {args.speeds}")
     plot_path = None
     if args.plot is not None:
-        plot_path = Path(args.plot)
-        if plot_path.suffix.lower() != ".png":
+        from wingtunnel.cli._options import output_file
+
+        if Path(args.plot).suffix.lower() != ".png":
             raise ConfigError(f"--plot: expected a .png file name, got {args.plot!r}")
-        if not plot_path.parent.exists() and str(plot_path.parent) not in ("", "."):
-            raise ConfigError(f"--plot: directory {plot_path.parent} does not exist")
+        plot_path = output_file(args.plot, "--plot")
     model = model_from_args(args)
     max_speed = _max_speed(model, args.max_speed)
     out, res, pk = analyse(model, max_speed=max_speed, n_speeds=args.speeds)

@@ -24,7 +24,7 @@ from wingtunnel.nodes import controller as controller_node
 from wingtunnel.nodes import plant_sim as plant_node
 from wingtunnel.nodes import stopper as stopper_node
 from wingtunnel.nodes.lqg_schedule import extend_down
-from wingtunnel.nodes.models import check_monitored
+from wingtunnel.nodes.models import check_monitored, laser_names, load_node_model
 
 __all__ = ["BUILTIN_SESSION", "SESSION_SCHEMA", "load_session", "node_parameters", "validate_session"]
 
@@ -169,9 +169,49 @@ SESSION_SCHEMA: tuple[Field, ...] = (
 )
 
 
+#: Sections whose keys depend on a discriminating key: section -> (that key, {key: the values it applies to}).
+KIND_KEYS: dict[str, tuple[str, dict[str, tuple[str, ...]]]] = {
+    "airspeed": ("kind", plant_node.AIRSPEED_KIND_KEYS),
+    "gust": ("type", plant_node.GUST_TYPE_KEYS),
+}
+
+
+#: The fields of the sections in :data:`KIND_KEYS`.
+SECTION_FIELDS: dict[str, tuple[Field, ...]] = {
+    f.name: f.fields for f in SESSION_SCHEMA if f.name in KIND_KEYS and f.fields is not None
+}
+
+
+def _check_kind_keys(data: Mapping[str, Any], cfg: dict[str, Any]) -> None:
+    """Refuse a key given (in the file, before defaults) for another airspeed kind or gust type than the one
+    chosen: it would be ignored (a ramp's start_m_s without kind: ramp ran at the constant default). A key at
+    its default value is let through, so that a validated session (every key filled in, as tools and tests
+    write it back to a file) validates again."""
+    for section, (disc, applies) in KIND_KEYS.items():
+        raw = data.get(section)
+        if not isinstance(raw, Mapping):
+            continue
+        chosen = cfg[section][disc]
+        defaults = {f.name: f.default for f in SECTION_FIELDS[section]}
+        for key in raw:
+            kinds = applies.get(key)
+            if kinds is not None and chosen not in kinds and cfg[section][key] != defaults[key]:
+                which = " or ".join(repr(k) for k in kinds)
+                given = "" if disc in raw else " (the default)"
+                raise ConfigError(
+                    f"session.{section}.{key}: applies to {disc} {which}, but {disc} is {chosen!r}{given}"
+                )
+
+
 def validate_session(data: Mapping[str, Any] | None) -> dict[str, Any]:
     """Validated session mapping with defaults filled in."""
     cfg = validate(data, SESSION_SCHEMA, "session")
+    _check_kind_keys(data or {}, cfg)
+    if "stopper" in cfg["model_overrides"]:  # the wing model's default stopper position
+        raise ConfigError(
+            "session.model_overrides.stopper: not settable in a session: the stopper's position is the "
+            "plant's state, moved by the stopper node (the mass would fly deployed while reported stowed)"
+        )
     a = cfg["airspeed"]
     if a["kind"] == "ramp" and not a["ramp_end_s"] > a["ramp_start_s"]:
         raise ConfigError(
@@ -194,12 +234,19 @@ def validate_session(data: Mapping[str, Any] | None) -> dict[str, Any]:
 def load_session(
     path: str | Path | None = None, overrides: Mapping[str, Any] | None = None
 ) -> dict[str, Any]:
-    """Read and validate a session file (``None``: the built-in default), then apply nested ``overrides``."""
+    """Read and validate a session file (``None``: the built-in default), then apply nested ``overrides``.
+
+    An override that changes the airspeed ``kind`` or the gust ``type`` drops the file's keys of that section
+    that do not apply to the new one (``--ramp-m-s`` on a file with a constant ``airspeed_m_s``).
+    """
     data = load_yaml(BUILTIN_SESSION if path is None else path)
     merged = copy.deepcopy(data)
     for key, value in (overrides or {}).items():
         if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
             sub = dict(merged[key])
+            disc, applies = KIND_KEYS.get(key, ("", {}))
+            if disc in value:
+                sub = {k: v for k, v in sub.items() if value[disc] in applies.get(k, (value[disc],))}
             sub.update(value)
             merged[key] = sub
         else:
@@ -225,11 +272,42 @@ def _sensor_names(cfg: dict[str, Any]) -> list[str]:
     return [s["name"] for s in cfg["sensors"]]
 
 
+def _check_model_values(cfg: dict[str, Any]) -> None:
+    """Refuse the session values only the model can check (the listed lasers, the initial state's length),
+    with one line naming the key, before any node starts (the plant would raise them as tracebacks)."""
+    model, overrides = cfg["model"], cfg["model_overrides"]
+    if cfg["sensors"]:
+        try:
+            have = laser_names(model, overrides)
+        except ConfigError as exc:
+            raise ConfigError(f"session.{exc}") from None
+        for i, s in enumerate(cfg["sensors"]):
+            if s["name"] in _sensor_names(cfg)[:i]:
+                raise ConfigError(f"session.sensors[{i}].name: laser {s['name']!r} is listed twice")
+            if s["name"] not in have:
+                raise ConfigError(
+                    f"session.sensors[{i}].name: unknown laser {s['name']!r}; the model has {', '.join(have)}"
+                )
+    init = cfg["plant"]["initial_state"]
+    if init:
+        try:
+            n = load_node_model(model, overrides).state_space(0.0).n_states
+        except ConfigError as exc:
+            raise ConfigError(f"session.{exc}") from None
+        if len(init) != n:
+            raise ConfigError(
+                f"session.plant.initial_state: expected {n} values (the model's states; [] for zero), "
+                f"got {len(init)}"
+            )
+
+
 def node_parameters(cfg: dict[str, Any], sensors: list[str] | None = None) -> dict[str, dict[str, Any]]:
     """Parameters of the plant_sim, controller and stopper nodes for a validated session.
 
-    ``sensors`` are the laser names when the session lists none (the model's, found by the caller).
+    ``sensors`` are the laser names when the session lists none (the model's, found by the caller). The
+    listed lasers and the initial state are checked against the model here (one-line errors).
     """
+    _check_model_values(cfg)
     names = _sensor_names(cfg) or list(sensors or [])
     gust = dict(cfg["gust"])
     gust["seed"] = cfg["seed"] + 1

@@ -15,6 +15,7 @@ samples late, none is lost.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -37,7 +38,9 @@ from wingtunnel.transport.port import Node
 
 __all__ = [
     "AIRSPEED_FIELDS",
+    "AIRSPEED_KIND_KEYS",
     "GUST_FIELDS",
+    "GUST_TYPE_KEYS",
     "LASER_FIELDS",
     "NODE_NAME",
     "PARAMETERS",
@@ -51,26 +54,52 @@ NODE_NAME = "plant_sim"
 GUST_TYPES = ("none", "white", "dryden", "one-minus-cosine", "sine")
 
 
+#: The constant airspeed's field; a step's airspeed has the same limits.
+AIRSPEED_M_S = Field("airspeed_m_s", float, 20.0, ge=0, le=200, doc="constant airspeed")
+_STEP_T_S = Field("t_s", float, 0.0, ge=0, doc="step time")
+
+
+def _number_in(f: Field, x: Any) -> bool:
+    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+        return False
+    return not ((f.gt is not None and not x > f.gt) or (f.ge is not None and not x >= f.ge)
+                or (f.lt is not None and not x < f.lt) or (f.le is not None and not x <= f.le))
+
+
 def _steps_check(v: Any) -> str | None:
-    if not v:
-        return None
-    times = [p[0] for p in v]
-    if any(len(p) != 2 for p in v):
-        return "each step is [t_s, airspeed_m_s]"
-    if times != sorted(times):
-        return "step times must ascend"
+    """Each step ``[t_s, airspeed_m_s]``: a time >= 0 (ascending), an airspeed within the constant one's
+    limits; the text names the step (``[i]: ...``)."""
+    want = (f"expected [t_s, airspeed_m_s] with t_s {_STEP_T_S.range_text()} and airspeed_m_s "
+            f"{AIRSPEED_M_S.range_text()}")
+    prev: float | None = None
+    for i, p in enumerate(v):
+        if isinstance(p, str) or not isinstance(p, list | tuple) or len(p) != 2:
+            return f"[{i}]: {want}, got {p!r}"
+        if not (_number_in(_STEP_T_S, p[0]) and _number_in(AIRSPEED_M_S, p[1])):
+            return f"[{i}]: {want}, got {list(p)!r}"
+        if prev is not None and p[0] < prev:
+            return f"[{i}]: step times must ascend, got t_s {p[0]!r} after {prev!r}"
+        prev = p[0]
     return None
 
 
 AIRSPEED_FIELDS: tuple[Field, ...] = (
     Field("kind", str, "constant", choices=("constant", "ramp", "steps"), doc="airspeed profile kind"),
-    Field("airspeed_m_s", float, 20.0, ge=0, le=200, doc="constant airspeed"),
+    AIRSPEED_M_S,
     Field("start_m_s", float, 0.0, ge=0, le=200, doc="ramp start airspeed"),
     Field("end_m_s", float, 0.0, ge=0, le=200, doc="ramp end airspeed"),
     Field("ramp_start_s", float, 0.0, ge=0, doc="ramp start time"),
     Field("ramp_end_s", float, 10.0, gt=0, doc="ramp end time"),
-    Field("steps", "list", [], item="any", check=_steps_check, doc="[[t_s, airspeed_m_s], ...]"),
+    Field("steps", "list", [], item="any", check=_steps_check,
+          doc="[[t_s, airspeed_m_s], ...]: times >= 0 ascending, airspeeds as airspeed_m_s"),
 )
+
+#: Airspeed keys that apply to one profile kind only: key -> the kinds it applies to.
+AIRSPEED_KIND_KEYS: dict[str, tuple[str, ...]] = {
+    "airspeed_m_s": ("constant",),
+    **{k: ("ramp",) for k in ("start_m_s", "end_m_s", "ramp_start_s", "ramp_end_s")},
+    "steps": ("steps",),
+}
 
 GUST_FIELDS: tuple[Field, ...] = (
     Field("type", str, "white", choices=GUST_TYPES, doc="gust kind"),
@@ -92,6 +121,17 @@ GUST_FIELDS: tuple[Field, ...] = (
     Field("frequency_hz", float, 5.0, gt=0, le=500, doc="sine gust vane frequency"),
     Field("seed", int, 1, ge=0, doc="gust generator seed"),
 )
+
+#: Gust keys that apply to some gust types only: key -> the types it applies to (``rms_rad`` is also the
+#: controller's design gust intensity, so it applies to every type).
+GUST_TYPE_KEYS: dict[str, tuple[str, ...]] = {
+    "bandwidth_hz": ("white",),
+    "sigma_m_s": ("dryden",),
+    "length_scale_m": ("dryden",),
+    "amplitude_rad": ("one-minus-cosine", "sine"),
+    **{k: ("one-minus-cosine",) for k in ("duration_s", "start_s", "period_s")},
+    "frequency_hz": ("sine",),
+}
 
 LASER_FIELDS: tuple[Field, ...] = (
     Field("name", str, doc="sensor name (model output laser_<name>)"),
