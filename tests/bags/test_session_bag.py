@@ -110,3 +110,29 @@ def test_the_default_sessions_controller_and_stopper_replay_identically_and_writ
         replay_bag(bag, ["stopper"], param_overrides={"stopper": {"bogus": 1}})
     with pytest.raises(ConfigError, match=r"--param controller.rate_hz: 'controller' is not replayed"):
         replay_bag(bag, ["stopper"], param_overrides={"controller": {"rate_hz": 123.0}})
+
+
+def test_a_session_failing_in_set_up_leaves_no_bag_and_a_rerun_into_it_works(tmp_path: Path) -> None:
+    """The recorder is created before the nodes' set-up: a set-up error (here an unknown actuator) left a
+    0-message bag (mcap + metadata.yaml) that passed as a recording and made the rerun fail on "already exists
+    and is not empty" (review)."""
+    import subprocess
+    import sys
+
+    bag = tmp_path / "failbag"
+    cmd = [sys.executable, "-m", "wingtunnel", "session", "--backend", "inproc", "--controller", "off",
+           "--bag", str(bag)]
+    bad = subprocess.run([*cmd, "--duration-s", "1", "--actuators", "piezo_inboard,bogus"],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "bogus" in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+    assert not bag.exists()
+    # a directory that was there (empty) before the failed session is kept, emptied of the stub
+    (tmp_path / "kept").mkdir()
+    kept = subprocess.run([*cmd[:-1], str(tmp_path / "kept"), "--duration-s", "1", "--actuators",
+                           "piezo_inboard,bogus"], capture_output=True, text=True, timeout=300)
+    assert kept.returncode == 2 and list((tmp_path / "kept").iterdir()) == []
+    good = subprocess.run([*cmd, "--duration-s", "0.2"], capture_output=True, text=True, timeout=300)
+    assert good.returncode == 0, good.stderr
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    with AnyReader([bag], default_typestore=JAZZY) as reader:
+        assert sum(1 for _ in reader.messages()) == meta["message_count"] > 0

@@ -255,6 +255,12 @@ class BagRecorder:
                                     self._expected(t)) for t in self.specs]
         return self.rows
 
+    def discard(self) -> None:
+        """Abandon the recording (a session that failed before its run started): no bag is left behind
+        (:meth:`BagWriter.discard <wingtunnel.bags.writer.BagWriter.discard>`)."""
+        self._closed = True
+        self.writer.discard()
+
     @property
     def bag_dir(self) -> Path:
         return self.writer.bag_dir

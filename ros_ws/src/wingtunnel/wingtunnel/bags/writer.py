@@ -40,7 +40,7 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import typestore
 from wingtunnel.transport.port import RELIABLE_QOS, QoS
 
-__all__ = ["COMPRESSIONS", "BagWriter", "mcap_path_of"]
+__all__ = ["COMPRESSIONS", "BagWriter", "mcap_path_of", "remove_bag_files"]
 
 COMPRESSIONS: dict[str, CompressionType] = {
     "zstd": CompressionType.ZSTD,
@@ -70,6 +70,20 @@ def _encoder(typename: str) -> Callable[[Any], bytes]:
 def mcap_path_of(bag_dir: Path) -> Path:
     """The first storage file of ``bag_dir`` as rosbag2 names it: ``<dirname>_0.mcap``."""
     return Path(bag_dir) / f"{Path(bag_dir).name}_0.mcap"
+
+
+def remove_bag_files(bag_dir: Path | str, *, keep_dir: bool = False) -> None:
+    """Remove what a :class:`BagWriter` writes into ``bag_dir`` (its storage file, ``metadata.yaml``), then
+    the directory itself if that leaves it empty (unless ``keep_dir``). Anything else in it is left alone."""
+    from wingtunnel.bags.metadata import METADATA_FILENAME
+
+    bag = Path(bag_dir)
+    for f in (mcap_path_of(bag), bag / METADATA_FILENAME, bag / (METADATA_FILENAME + ".tmp")):
+        with contextlib.suppress(FileNotFoundError):
+            f.unlink()
+    if not keep_dir:
+        with contextlib.suppress(OSError):  # not empty (someone else's files), or already gone
+            bag.rmdir()
 
 
 _HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
@@ -140,6 +154,7 @@ class BagWriter:
         self.bag_dir = Path(bag_dir)
         if self.bag_dir.exists() and (not self.bag_dir.is_dir() or any(self.bag_dir.iterdir())):
             raise ConfigError(f"bag directory {str(self.bag_dir)!r}: already exists and is not empty")
+        self._created_dir = not self.bag_dir.exists()
         try:
             self.bag_dir.mkdir(parents=True, exist_ok=True)
             self._file: BinaryIO = open(mcap_path_of(self.bag_dir), "wb")
@@ -301,6 +316,19 @@ class BagWriter:
             self.metadata = meta
         atexit.unregister(self.close)
         return meta
+
+    def discard(self) -> None:
+        """Abandon the bag: close the file without finishing it and remove it (and the bag directory, when
+        this writer created it and nothing else is in it). For a recording that never started, so that no
+        empty stub is left to pass as a bag or to block the next recording into the same directory."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self.metadata = self.build_metadata()  # what close() returns from now on; nothing is written
+            self._file.close()
+        atexit.unregister(self.close)
+        remove_bag_files(self.bag_dir, keep_dir=not self._created_dir)  # a directory that was there stays
 
     def _check_open(self) -> None:
         if self._closed:

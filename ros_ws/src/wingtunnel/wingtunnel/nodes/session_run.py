@@ -263,8 +263,16 @@ def run_session(
             if backend == "inproc":
                 out = _run_inproc(cfg, params, sensors, bag, progress, live)
             else:
-                out = _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command,
-                                     keystore, domain)
+                existed = bag is not None and bag.exists()
+                try:
+                    out = _run_processes(cfg, params, sensors, bag, backend, progress, live, node_command,
+                                         keystore, domain)
+                except BaseException:
+                    if bag is not None and not _run_recorded(bag):
+                        from wingtunnel.bags.writer import remove_bag_files
+
+                        remove_bag_files(bag, keep_dir=existed)  # as on inproc: no stub bag
+                    raise
         if schedule.is_file() and out.get("bag") and Path(out["bag"]).is_dir():
             import shutil
 
@@ -276,6 +284,19 @@ def run_session(
 
             out["suppression"] = suppression_block(cfg, params, out["nodes"].get("plant_sim", {}), schedule)
     return out
+
+
+def _run_recorded(bag: Path) -> bool:
+    """Whether the bag of a wall-clock session that failed has any of its run: a ``/wing/command`` (the
+    plant holds its simulation at t = 0 until the first command arrives, and the controller sends none
+    before every subscriber of its commands has matched). The recorder process has been stopped and has
+    closed the bag (or was killed: the scan stops at a torn tail). No bag directory: nothing to keep."""
+    from wingtunnel.bags.reader import iter_records_tolerant
+
+    if not bag.is_dir():
+        return False
+    return any(channel.topic == "/wing/command"
+               for f in sorted(bag.glob("*.mcap")) for channel, _, _ in iter_records_tolerant(f))
 
 
 def _run_inproc(
@@ -297,21 +318,31 @@ def _run_inproc(
         recorder = BagRecorder(be, bag, sensors=sensors, custom_data={"wingtunnel_backend": "inproc"})
     params["plant_sim"]["publish_clock"] = True
     objs: dict[str, Any] = {}
-    for name, mod in (("plant_sim", plant_sim), ("controller", controller), ("stopper", stopper)):
-        if name == "stopper" and not cfg["stopper"]["enabled"]:
-            continue
-        node = be.create_node(mod.NODE_NAME, parameters=params[name])
-        values = node.declare_parameters(mod.PARAMETERS)
-        if recorder is not None:
-            recorder.set_node_parameters(mod.NODE_NAME, values)
-        objs[name] = mod.setup(node, values)
     server = tap = None
-    if live is not None:  # live view: a subscriber node only; paced to wall time so it can be watched
-        from wingtunnel.live import LiveServer, attach
+    try:
+        for name, mod in (("plant_sim", plant_sim), ("controller", controller), ("stopper", stopper)):
+            if name == "stopper" and not cfg["stopper"]["enabled"]:
+                continue
+            node = be.create_node(mod.NODE_NAME, parameters=params[name])
+            values = node.declare_parameters(mod.PARAMETERS)
+            if recorder is not None:
+                recorder.set_node_parameters(mod.NODE_NAME, values)
+            objs[name] = mod.setup(node, values)
+        if live is not None:  # live view: a subscriber node only; paced to wall time so it can be watched
+            from wingtunnel.live import LiveServer, attach
 
-        server = LiveServer(live[0], live[1])
-        tap = attach(be, server, sensors=sensors)
-        print(f"foxglove: open {server.url}", file=sys.stderr)
+            server = LiveServer(live[0], live[1])
+            tap = attach(be, server, sensors=sensors)
+            print(f"foxglove: open {server.url}", file=sys.stderr)
+    except BaseException:
+        # failed (or Ctrl-C) before the run started: no stub bag (a 0-message mcap and its metadata.yaml)
+        # that passes as a recording and blocks a rerun into the same directory
+        if server is not None:
+            server.close()
+        if recorder is not None:
+            recorder.discard()
+        be.shutdown()
+        raise
     end_ns = round(cfg["duration_s"] * 1e9)
     chunk = 100_000_000 if live is None else 20_000_000
     t = 0
