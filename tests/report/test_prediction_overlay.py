@@ -66,3 +66,30 @@ def test_no_schedule_no_overlay_and_the_reason(session, tmp_path) -> None:
     (copy / SCHEDULE_FILE).unlink()
     pred, why = predicted_tip_psds(load_session(copy), ["tip_le"], np.linspace(1, 100, 10))
     assert pred == {} and why is not None and SCHEDULE_FILE in why
+
+
+def test_a_moved_model_file_gives_a_report_without_prediction_and_the_reason(tmp_path) -> None:
+    """A session on a model YAML file that has since moved: `wingtunnel report` failed entirely (one-line
+    error, exit 2) because the prediction loaded the model unguarded, while the mode marks already did
+    without it (review). The report is written; the PSD panel says the model could not be loaded."""
+    from wingtunnel.model.registry import BUILTIN_DIR
+
+    model = tmp_path / "mywing.yaml"
+    model.write_text((BUILTIN_DIR / "wing-baseline.yaml").read_text())
+    session = tmp_path / "session.yaml"
+    session.write_text(f"model: {model}\n")
+    bag = tmp_path / "bag"
+    cmd = [*WINGTUNNEL, "session", str(session), "--backend", "inproc", "--controller", "off", "--duration-s",
+           "1", "--airspeed-m-s", "40", "--bag", str(bag)]
+    subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=True)
+    model.rename(tmp_path / "mywing.yaml.moved")
+    p = subprocess.run([*WINGTUNNEL, "report", str(bag), "--out", str(tmp_path / "out"), "--json"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert Path(out["png"]).is_file() and Path(out["html"]).is_file()
+    pred, why = predicted_tip_psds(load_session(bag), ["tip_le"], np.linspace(1, 100, 10))
+    assert pred == {} and why is not None and "could not be loaded" in why and str(model) in why
+    fig = build_figure(load_session(bag), model_marks=True)
+    ax = next(a for a in fig.axes if a.get_title().startswith("Tip response PSD"))
+    assert any("could not be loaded" in t.get_text() for t in ax.texts)

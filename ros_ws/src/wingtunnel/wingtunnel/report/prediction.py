@@ -3,7 +3,8 @@
 From the bag alone: the plant and controller parameters the session recorded (``wingtunnel_node_parameters``)
 and the gain schedule the controller ran, which a session copies into its bag directory
 (:data:`SCHEDULE_FILE`). The prediction is :func:`wingtunnel.control.suppression.output_psd` at the session's
-constant airspeed, stopper stowed, white gust; any other session gets no overlay (and says why).
+constant airspeed, stopper stowed, white gust; any other session, or one whose model cannot be loaded (a model
+file moved since the session), gets no overlay (and says why).
 """
 
 from __future__ import annotations
@@ -52,7 +53,10 @@ def predicted_tip_psds(data: Any, sensors: list[str], f_hz: np.ndarray
         if not f.is_file():
             return {}, f"no {SCHEDULE_FILE} in the bag directory"
         design = load_schedule(f).design_at(v, 0.0)
-    model = load_node_model(plant["model"], plant["model_overrides"])
+    try:
+        model = load_node_model(plant["model"], plant["model_overrides"])
+    except ConfigError as exc:  # e.g. the model's YAML file has moved since the session (as report.modes)
+        return {}, f"model could not be loaded ({exc})"
     ss = plant_state_space(model, v, float(plant["airspeed_step_m_s"]))
     sampling = sampling_from_params(plant)
     out: dict[str, dict[str, np.ndarray | None]] = {}
