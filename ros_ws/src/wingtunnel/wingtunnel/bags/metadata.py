@@ -28,6 +28,7 @@ from typing import Any
 
 import yaml
 
+from wingtunnel.errors import ConfigError
 from wingtunnel.transport.port import QoS
 
 __all__ = [
@@ -41,6 +42,7 @@ __all__ = [
     "qos_from_rosbag2",
     "qos_to_rosbag2",
     "qos_yaml",
+    "read_metadata_map",
 ]
 
 METADATA_FILENAME = "metadata.yaml"
@@ -182,33 +184,121 @@ class BagMetadata:
 
     @classmethod
     def from_yaml_dict(cls, info: Mapping[str, Any]) -> BagMetadata:
+        """The inverse of :meth:`to_yaml_dict`. Raises :class:`ConfigError` naming the key that is missing or
+        not of its type (e.g. ``missing starting_time.nanoseconds_since_epoch``)."""
+        if not isinstance(info, Mapping):
+            raise ConfigError(f"expected a map, got {type(info).__name__}")
         topics = []
-        for entry in info.get("topics_with_message_count") or []:
-            tm = entry["topic_metadata"]
-            profiles = tm.get("offered_qos_profiles") or []
+        for i, entry in enumerate(_list(info, "topics_with_message_count")):
+            where = f"topics_with_message_count[{i}]"
+            tm = _get(entry, "topic_metadata", where=where)
+            profiles = (tm.get("offered_qos_profiles") or []) if isinstance(tm, Mapping) else []
             if isinstance(profiles, str):  # version <= 8: YAML string
-                profiles = yaml.safe_load(profiles) or []
-            qos = qos_from_rosbag2(profiles[0]) if profiles else QoS()
-            topics.append(TopicInfo(tm["name"], tm["type"], qos, str(tm.get("type_description_hash", "")),
-                                    int(entry.get("message_count", 0)),
+                try:
+                    profiles = yaml.safe_load(profiles) or []
+                except yaml.YAMLError:
+                    raise ConfigError(f"{where}.topic_metadata.offered_qos_profiles: not YAML") from None
+            if not isinstance(profiles, list) or not all(isinstance(p, Mapping) for p in profiles):
+                raise ConfigError(f"{where}.topic_metadata.offered_qos_profiles: expected a list of maps")
+            try:
+                qos = qos_from_rosbag2(profiles[0]) if profiles else QoS()
+            except (TypeError, ValueError):
+                raise ConfigError(f"{where}.topic_metadata.offered_qos_profiles: not a QoS profile") from None
+            topics.append(TopicInfo(str(_get(tm, "name", where=f"{where}.topic_metadata")),
+                                    str(_get(tm, "type", where=f"{where}.topic_metadata")), qos,
+                                    str(tm.get("type_description_hash", "")),
+                                    _int(entry.get("message_count", 0), f"{where}.message_count"),
                                     str(tm.get("serialization_format", "cdr"))))
-        files = [FileInfo(str(f["path"]), int(f["starting_time"]["nanoseconds_since_epoch"]),
-                          int(f["duration"]["nanoseconds"]), int(f["message_count"]))
-                 for f in info.get("files") or []]
+        files = []
+        for i, f in enumerate(_list(info, "files")):
+            where = f"files[{i}]"
+            files.append(FileInfo(str(_get(f, "path", where=where)),
+                                  _int(_get(f, "starting_time", "nanoseconds_since_epoch", where=where),
+                                       f"{where}.starting_time.nanoseconds_since_epoch"),
+                                  _int(_get(f, "duration", "nanoseconds", where=where),
+                                       f"{where}.duration.nanoseconds"),
+                                  _int(_get(f, "message_count", where=where), f"{where}.message_count")))
         if not files:
-            files = [FileInfo(str(p), 0, 0, 0) for p in info.get("relative_file_paths") or []]
-        return cls(starting_time_ns=int(info["starting_time"]["nanoseconds_since_epoch"]),
-                   duration_ns=int(info["duration"]["nanoseconds"]),
-                   message_count=int(info["message_count"]),
+            files = [FileInfo(str(p), 0, 0, 0) for p in _list(info, "relative_file_paths")]
+        custom = info.get("custom_data") or {}
+        if not isinstance(custom, Mapping):
+            raise ConfigError(f"custom_data: expected a map, got {type(custom).__name__}")
+        return cls(starting_time_ns=_int(_get(info, "starting_time", "nanoseconds_since_epoch"),
+                                         "starting_time.nanoseconds_since_epoch"),
+                   duration_ns=_int(_get(info, "duration", "nanoseconds"), "duration.nanoseconds"),
+                   message_count=_int(_get(info, "message_count"), "message_count"),
                    topics=topics, files=files,
-                   custom_data={str(k): str(v) for k, v in (info.get("custom_data") or {}).items()},
+                   custom_data={str(k): str(v) for k, v in custom.items()},
                    ros_distro=str(info.get("ros_distro", "") or ""),
-                   version=int(info["version"]),
+                   version=_int(_get(info, "version"), "version"),
                    storage_identifier=str(info.get("storage_identifier", STORAGE_IDENTIFIER)))
 
 
-def load_metadata(bag_dir: Path | str) -> BagMetadata:
-    """Read ``bag_dir/metadata.yaml``."""
+def _get(data: Any, *keys: str, where: str = "") -> Any:
+    """``data[k0][k1]...``, or a :class:`ConfigError` naming the first key that is missing."""
+    value = data
+    for i, key in enumerate(keys):
+        if not isinstance(value, Mapping) or key not in value:
+            path = ".".join(keys[:i + 1])
+            raise ConfigError(f"missing {where + '.' if where else ''}{path}")
+        value = value[key]
+    return value
+
+
+def _int(value: Any, key: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        raise ConfigError(f"{key}: expected an integer, got {value!r}")
+    try:
+        return int(value)
+    except ValueError:
+        raise ConfigError(f"{key}: expected an integer, got {value!r}") from None
+
+
+def _list(info: Mapping[str, Any], key: str) -> list[Any]:
+    value = info.get(key) or []
+    if not isinstance(value, list):
+        raise ConfigError(f"{key}: expected a list, got {type(value).__name__}")
+    return value
+
+
+def read_metadata_map(bag_dir: Path | str) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` map of ``bag_dir/metadata.yaml``.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the file and what is wrong with it: unreadable, not YAML, empty, not a rosbag2
+        metadata file (no ``rosbag2_bagfile_information`` map).
+    """
     path = Path(bag_dir) / METADATA_FILENAME
-    data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    return BagMetadata.from_yaml_dict(data["rosbag2_bagfile_information"])
+    where = f"bag {str(bag_dir)!r}: {METADATA_FILENAME}"
+    hint = "; `wingtunnel bag repair` rewrites it from the MCAP file"
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{where}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{where}: not UTF-8 text{hint}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        at = f"line {mark.line + 1}: " if mark is not None else ""
+        raise ConfigError(f"{where}: not valid YAML ({at}{problem}){hint}") from None
+    if data is None:
+        raise ConfigError(f"{where}: empty{hint}")
+    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    if not isinstance(info, dict):
+        raise ConfigError(f"{where}: no rosbag2_bagfile_information map (not a rosbag2 metadata file){hint}")
+    return info
+
+
+def load_metadata(bag_dir: Path | str) -> BagMetadata:
+    """Read ``bag_dir/metadata.yaml``; :class:`ConfigError` (one line) when it is unreadable or incomplete."""
+    info = read_metadata_map(bag_dir)
+    try:
+        return BagMetadata.from_yaml_dict(info)
+    except ConfigError as exc:
+        raise ConfigError(f"bag {str(bag_dir)!r}: {METADATA_FILENAME}: {exc}; `wingtunnel bag repair` "
+                          f"rewrites it from the MCAP file") from None

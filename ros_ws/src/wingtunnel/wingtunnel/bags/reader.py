@@ -20,7 +20,13 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from wingtunnel.bags.metadata import METADATA_FILENAME, BagMetadata, load_metadata, qos_from_rosbag2
+from wingtunnel.bags.metadata import (
+    METADATA_FILENAME,
+    BagMetadata,
+    load_metadata,
+    qos_from_rosbag2,
+    read_metadata_map,
+)
 from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import typestore
 from wingtunnel.transport.port import QoS
@@ -68,9 +74,7 @@ class BagTopic:
 def _check_storage(bag_dir: Path) -> None:
     """Refuse, with the fix, what rosbag2 can write but this reader does not: sqlite3 storage, whole-file
     compression (``ros2 bag record --compression-mode file``: ``*.mcap.zstd``)."""
-    import yaml
-    info = (yaml.safe_load((bag_dir / METADATA_FILENAME).read_text(encoding="utf-8")) or {}).get(
-        "rosbag2_bagfile_information") or {}
+    info = read_metadata_map(bag_dir)  # ConfigError naming metadata.yaml when it is unreadable
     storage = str(info.get("storage_identifier", "mcap") or "mcap")
     if storage != "mcap":
         raise ConfigError(f"bag {str(bag_dir)!r}: storage_identifier {storage!r} in metadata.yaml; only mcap "

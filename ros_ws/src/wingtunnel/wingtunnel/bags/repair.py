@@ -16,7 +16,7 @@ from pathlib import Path
 import yaml
 from mcap.records import Channel, Schema
 
-from wingtunnel.bags.metadata import METADATA_FILENAME, qos_from_rosbag2
+from wingtunnel.bags.metadata import METADATA_FILENAME, load_metadata, qos_from_rosbag2
 from wingtunnel.bags.reader import TolerantScan, iter_records_tolerant
 from wingtunnel.bags.writer import BagWriter, mcap_path_of
 from wingtunnel.errors import ConfigError
@@ -38,6 +38,8 @@ class RepairReport:
     bytes_discarded: int = 0
     tail_error: str = ""
     partial_kept: str = ""
+    metadata_rewritten: str = ""
+    """Why ``metadata.yaml`` of a complete file was (re)written: it was missing or unreadable."""
 
     def as_dict(self) -> dict[str, object]:
         return dict(self.__dict__)
@@ -56,8 +58,8 @@ def _storage_file(bag_dir: Path) -> Path:
 def repair_bag(bag_dir: Path | str, *, keep_partial: bool = True, force: bool = False) -> RepairReport:
     """Make ``bag_dir`` a complete bag again; returns what was recovered.
 
-    A file that already ends with a footer is left alone (only a missing ``metadata.yaml`` is written),
-    unless ``force``.
+    A file that already ends with a footer is left alone (only a missing or unreadable ``metadata.yaml`` is
+    written anew), unless ``force``.
     """
     bag = Path(bag_dir)
     if not bag.is_dir():
@@ -67,7 +69,9 @@ def repair_bag(bag_dir: Path | str, *, keep_partial: bool = True, force: bool = 
     probe = sum(1 for _ in iter_records_tolerant(src, scan))
     if scan.complete and not force:
         report = RepairReport(str(bag), src.name, True, False, probe)
-        if not (bag / METADATA_FILENAME).exists():
+        problem = _metadata_problem(bag)
+        if problem:  # an unreadable metadata.yaml is as good as none: written anew from the file
+            report.metadata_rewritten = problem
             _rewrite(bag, src, report, keep_partial=False, in_place_ok=True)
         return report
 
@@ -76,6 +80,17 @@ def repair_bag(bag_dir: Path | str, *, keep_partial: bool = True, force: bool = 
                           tail_error=scan.error)
     _rewrite(bag, src, report, keep_partial=keep_partial, in_place_ok=False)
     return report
+
+
+def _metadata_problem(bag: Path) -> str:
+    """Why ``bag``'s metadata.yaml cannot be used ("" when it can)."""
+    if not (bag / METADATA_FILENAME).exists():
+        return f"{METADATA_FILENAME} was missing"
+    try:
+        load_metadata(bag)
+    except ConfigError as exc:
+        return str(exc).split("; `wingtunnel bag repair`")[0].removeprefix(f"bag {str(bag)!r}: ")
+    return ""
 
 
 def _qos(text: str) -> QoS:

@@ -20,7 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     exp.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics (default: all)")
     exp.add_argument("--json", action="store_true", help="print {topic: csv path} as JSON")
     rep = sub.add_parser("repair",
-                         help="rebuild a complete bag (mcap + metadata.yaml) from a killed recording")
+                         help="rebuild a complete bag (mcap + metadata.yaml) from a killed recording; "
+                         "a complete file only gets a missing or unreadable metadata.yaml written anew")
     rep.add_argument("bag", help="bag directory")
     rep.add_argument("--no-keep-partial", action="store_true",
                      help="delete the torn original instead of keeping it as <file>.partial")
@@ -69,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
         report = repair_bag(args.bag, keep_partial=not args.no_keep_partial, force=args.force)
         if args.json:
             print(json.dumps(report.as_dict()))
+        elif not report.repaired and report.metadata_rewritten:
+            print(f"{report.bag_dir}: {report.mcap_file} is complete ({report.messages_recovered} messages); "
+                  f"metadata.yaml rewritten ({report.metadata_rewritten})")
         elif not report.repaired:
             print(f"{report.bag_dir}: {report.mcap_file} is complete ({report.messages_recovered} messages); "
                   "nothing to repair")
