@@ -12,9 +12,11 @@ The MCAP file follows rosbag2_storage_mcap (``rosbag2_storage_mcap/src/mcap_stor
 
 The file is written with the ``mcap`` library's writer under the ``ros2`` profile (``mcap-ros2-support``'s own
 writer adds no channel metadata and no ``rosbag2`` record, so it is not used for writing). Chunks are
-zstd-compressed and bounded both in size (``chunk_size_bytes``) and in wall-clock age (``chunk_interval_s``):
-a process killed with SIGKILL loses at most the chunk in progress, and ``wingtunnel bag repair`` rebuilds a
-complete bag from the rest.
+zstd-compressed and bounded both in size (``chunk_size_bytes``) and in age (``chunk_interval_s`` of the
+messages' log time, which on a wall-clock session follows wall time): a process killed with SIGKILL loses at
+most the chunk in progress, and ``wingtunnel bag repair`` rebuilds a complete bag from the rest. Nothing
+depends on the wall clock, so an inproc session (log time = simulated time) writes the same bytes however fast
+the machine runs it.
 """
 
 from __future__ import annotations
@@ -23,7 +25,6 @@ import atexit
 import contextlib
 import signal
 import threading
-import time
 from collections.abc import Callable, Mapping
 from functools import cache
 from pathlib import Path
@@ -137,7 +138,9 @@ class BagWriter:
         ~1 ms of CPU, 512 KiB (the previous default) 6-10 ms, seen as 10-25 ms receive stalls in a
         default session's bag (docs/benchmarks.md, twelfth session).
     chunk_interval_s
-        A chunk is also closed once it is this old (wall clock), so a killed process loses little.
+        A chunk is also closed once the log time has advanced this much since the first message after the
+        previous such close (or :meth:`flush`), so a killed process loses little. Log time, not wall clock:
+        the file is then a function of the messages alone.
     custom_data
         ``custom_data`` of ``metadata.yaml`` (string to string), e.g. the session config hash.
 
@@ -168,8 +171,8 @@ class BagWriter:
         self._mcap.start(profile="ros2", library=_library())
         self._append = MessageAppender(self._mcap).add  # add_message, byte-identical, at ~1/3 of its cost
         self._file.flush()
-        self._chunk_interval_s = float(chunk_interval_s)
-        self._last_flush = time.monotonic()
+        self._chunk_interval_ns = round(float(chunk_interval_s) * 1e9)
+        self._chunk_t0: int | None = None  # log time that the current interval started at
         self._lock = threading.Lock()
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -254,10 +257,12 @@ class BagWriter:
                 self._t_min = log_time_ns
             if log_time_ns > self._t_max:
                 self._t_max = log_time_ns
-            now = time.monotonic()
-            if now - self._last_flush >= self._chunk_interval_s:
+            t0 = self._chunk_t0
+            if t0 is None:
+                self._chunk_t0 = log_time_ns
+            elif abs(log_time_ns - t0) >= self._chunk_interval_ns:  # abs: a clock stepped back cuts too
                 self._mcap.flush()
-                self._last_flush = now
+                self._chunk_t0 = None
 
     def write(self, topic: str, msg: Any, log_time_ns: int, publish_time_ns: int | None = None,
               typename: str | None = None) -> None:
@@ -288,7 +293,7 @@ class BagWriter:
         with self._lock:
             if not self._closed:
                 self._mcap.flush()
-                self._last_flush = time.monotonic()
+                self._chunk_t0 = None
 
     # -- closing --------------------------------------------------------------------------------------
     def build_metadata(self) -> BagMetadata:

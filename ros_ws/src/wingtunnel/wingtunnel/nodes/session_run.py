@@ -286,6 +286,18 @@ def run_session(
     return out
 
 
+def _as_recorded(name: str, values: dict[str, Any]) -> dict[str, Any]:
+    """The parameters of node ``name`` as an inproc session records them: the controller's
+    ``schedule_save_path`` (a temporary file of the session, another name on every run) as the name of the
+    copy the session leaves in the bag directory (:data:`wingtunnel.report.prediction.SCHEDULE_FILE`), so
+    that the same session file and seed record the same bytes."""
+    if name != "controller" or not values.get("schedule_save_path"):
+        return values
+    from wingtunnel.report.prediction import SCHEDULE_FILE
+
+    return {**values, "schedule_save_path": SCHEDULE_FILE}
+
+
 def _run_recorded(bag: Path) -> bool:
     """Whether the bag of a wall-clock session that failed has any of its run: a ``/wing/command`` (the
     plant holds its simulation at t = 0 until the first command arrives, and the controller sends none
@@ -326,7 +338,7 @@ def _run_inproc(
             node = be.create_node(mod.NODE_NAME, parameters=params[name])
             values = node.declare_parameters(mod.PARAMETERS)
             if recorder is not None:
-                recorder.set_node_parameters(mod.NODE_NAME, values)
+                recorder.set_node_parameters(mod.NODE_NAME, _as_recorded(name, values))
             objs[name] = mod.setup(node, values)
         if live is not None:  # live view: a subscriber node only; paced to wall time so it can be watched
             from wingtunnel.live import LiveServer, attach
