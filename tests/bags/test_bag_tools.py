@@ -44,6 +44,37 @@ def test_info_json_matches_independent_count(synthetic_bag: SyntheticBag) -> Non
     assert info["ros_distro"] == "jazzy"
 
 
+def test_info_rates_of_an_unchunked_mcap(synthetic_bag: SyntheticBag, tmp_path: Path) -> None:
+    """An MCAP written without chunks (mcap's `use_chunking=False`, a valid file other writers produce) has
+    no chunk index: every rate showed 0.00 Hz (review). The same messages give the same rates."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    unchunked = tmp_path / "unchunked.mcap"
+    with open(next(synthetic_bag.path.glob("*.mcap")), "rb") as src, open(unchunked, "wb") as dst:
+        writer = Writer(dst, use_chunking=False)
+        writer.start(profile="ros2", library="test")
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        for schema, channel, message in make_reader(src).iter_messages(log_time_order=True):
+            assert schema is not None
+            if schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
+                                                               schemas[schema.id], channel.metadata)
+            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
+        writer.finish()
+    out = _cli("bag", "info", str(unchunked), "--json")
+    assert out.returncode == 0, out.stderr
+    info = json.loads(out.stdout)
+    assert info["chunk_count"] == 0
+    rates = {t["name"]: t["rate_hz"] for t in info["topics"]}
+    assert rates["/wing/laser/tip_le"] == pytest.approx(1000.0)
+    assert rates["/wing/command"] == pytest.approx(500.0)
+    assert rates["/safety/state"] == pytest.approx(10.0)
+
+
 def test_info_text_lists_every_topic(synthetic_bag: SyntheticBag) -> None:
     out = _cli("bag", "info", str(synthetic_bag.path))
     assert out.returncode == 0, out.stderr

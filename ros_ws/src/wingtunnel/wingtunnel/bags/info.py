@@ -80,7 +80,8 @@ def _distro_from_record(reader: BagReader) -> str:
 def _topic_time_ranges(reader: BagReader) -> tuple[dict[str, int], dict[str, int]]:
     """First and last log time per topic from the MCAP message indexes (no message is read).
 
-    Falls back to a pass over the messages when a file has no message indexes.
+    Falls back to a pass over the messages when a file has no message indexes (or no chunks at all: an
+    unchunked MCAP has its messages outside any chunk, and no chunk index to find them by).
     """
     first: dict[str, int] = {}
     last: dict[str, int] = {}
@@ -92,7 +93,8 @@ def _topic_time_ranges(reader: BagReader) -> tuple[dict[str, int], dict[str, int
     for f in reader.files:
         with open(f, "rb") as fh:
             summary = make_reader(fh).get_summary()
-            indexed = summary is not None and all(ci.message_index_offsets for ci in summary.chunk_indexes)
+            indexed = (summary is not None and bool(summary.chunk_indexes)
+                       and all(ci.message_index_offsets for ci in summary.chunk_indexes))
             if summary is None or not indexed:
                 for m in BagReader(f).messages():
                     note(m.topic, m.log_time_ns, m.log_time_ns)
