@@ -31,7 +31,23 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import typestore
 from wingtunnel.transport.port import QoS
 
-__all__ = ["BagMessage", "BagReader", "BagTopic", "TolerantScan", "iter_records_tolerant", "storage_files"]
+__all__ = ["MCAP_MAGIC", "BagMessage", "BagReader", "BagTopic", "TolerantScan", "iter_records_tolerant",
+           "not_mcap_reason", "storage_files"]
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+"""The 8 bytes an MCAP file begins and ends with."""
+_MIN_COMPLETE_BYTES = 8 + 17 + 29 + 8
+"""Magic, the smallest Header record, the Footer record, magic: a complete MCAP file is at least this long."""
+
+
+def not_mcap_reason(path: Path | str) -> str:
+    """Why ``path`` is not an MCAP file at all (its first bytes are not the MCAP magic), or ``""`` when it
+    begins as one — or is too short to tell (an empty file, a recording torn within its first 8 bytes)."""
+    with open(path, "rb") as fh:
+        head = fh.read(len(MCAP_MAGIC))
+    if MCAP_MAGIC.startswith(head):
+        return ""
+    return f"not an MCAP file (it does not begin with the MCAP magic; first bytes {head!r})"
 
 
 @dataclass(frozen=True)
@@ -137,11 +153,23 @@ class BagReader:
 
     def _summaries(self) -> Iterator[Any]:
         for f in self.files:
+            try:
+                wrong = not_mcap_reason(f)
+                size = f.stat().st_size
+            except OSError as exc:
+                raise ConfigError(f"bag {str(f)!r}: cannot read ({exc.strerror})") from None
+            if wrong:  # nothing to repair: say what it is not
+                raise ConfigError(f"bag {str(f)!r}: {wrong}")
+            if size < _MIN_COMPLETE_BYTES:  # the footer cannot be there (get_summary seeks before the start)
+                what = "empty file" if size == 0 else f"{size} bytes, shorter than an MCAP header and footer"
+                raise ConfigError(f"bag {str(f)!r}: not a complete MCAP file ({what}); "
+                                  f"try `wingtunnel bag repair`")
             with open(f, "rb") as fh:
                 try:
                     summary = make_reader(fh).get_summary()
-                except (McapError, struct.error, EOFError, ValueError) as exc:
-                    raise ConfigError(f"bag {str(f)!r}: not a complete MCAP file ({exc}); "
+                except (McapError, struct.error, EOFError, ValueError, OSError) as exc:
+                    why = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+                    raise ConfigError(f"bag {str(f)!r}: not a complete MCAP file ({why}); "
                                       f"try `wingtunnel bag repair`") from None
             if summary is None:
                 raise ConfigError(f"bag {str(f)!r}: MCAP file has no summary; try `wingtunnel bag repair`")

@@ -17,7 +17,7 @@ import yaml
 from mcap.records import Channel, Schema
 
 from wingtunnel.bags.metadata import METADATA_FILENAME, load_metadata, qos_from_rosbag2
-from wingtunnel.bags.reader import TolerantScan, iter_records_tolerant
+from wingtunnel.bags.reader import TolerantScan, iter_records_tolerant, not_mcap_reason
 from wingtunnel.bags.writer import BagWriter, mcap_path_of
 from wingtunnel.errors import ConfigError
 from wingtunnel.transport.port import QoS
@@ -65,6 +65,10 @@ def repair_bag(bag_dir: Path | str, *, keep_partial: bool = True, force: bool = 
     if not bag.is_dir():
         raise ConfigError(f"bag {str(bag)!r}: not a bag directory")
     src = _storage_file(bag)
+    wrong = not_mcap_reason(src)
+    if wrong:  # not a torn recording: "repairing" it would make an empty bag (and drop the file)
+        raise ConfigError(f"bag {str(bag)!r}: {src.name} is {wrong}; nothing to repair, the file is left "
+                          f"as it is")
     scan = TolerantScan({}, {}, [], False, 0)
     probe = sum(1 for _ in iter_records_tolerant(src, scan))
     if scan.complete and not force:
