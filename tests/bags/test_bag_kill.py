@@ -137,6 +137,23 @@ def test_repair_cli_on_killed_bag(tmp_path: Path) -> None:
         assert reader.message_count == report["messages_recovered"]
 
 
+def test_repair_dot_inside_the_bag_directory_names_the_file_after_the_directory(tmp_path: Path) -> None:
+    """`bag repair .` run inside the bag directory named the rebuilt file `_0.mcap` (the name of Path('.')
+    is empty; review): rosbag2 names a bag's first file after its directory."""
+    proc, bag = _start(tmp_path, flush_after=200)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    out = subprocess.run([sys.executable, "-m", "wingtunnel", "bag", "repair", ".", "--no-keep-partial"],
+                         capture_output=True, text=True, cwd=bag)
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in bag.iterdir()) == ["killed_0.mcap", "metadata.yaml"]
+    import yaml
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["relative_file_paths"] == ["killed_0.mcap"]
+    with AnyReader([bag], default_typestore=JAZZY) as reader:
+        assert reader.message_count == meta["message_count"] >= 200
+
+
 def test_unclosed_writer_is_finished_at_interpreter_exit(tmp_path: Path) -> None:
     # a session that dies of an exception (or Ctrl-C) before reaching close(): atexit finishes the bag
     script = tmp_path / "crash.py"

@@ -109,7 +109,7 @@ def _rewrite(bag: Path, src: Path, report: RepairReport, *, keep_partial: bool, 
     work = bag / ".repair"
     if work.exists():
         shutil.rmtree(work)
-    tmp_bag = work / bag.name
+    tmp_bag = work / bag.resolve().name  # its storage file gets the bag's name, also for `bag repair .`
     scan = TolerantScan({}, {}, [], False, 0)
     custom: dict[str, str] = {}
     writer = BagWriter(tmp_bag, chunk_interval_s=3600.0)

@@ -69,8 +69,9 @@ def _encoder(typename: str) -> Callable[[Any], bytes]:
 
 
 def mcap_path_of(bag_dir: Path) -> Path:
-    """The first storage file of ``bag_dir`` as rosbag2 names it: ``<dirname>_0.mcap``."""
-    return Path(bag_dir) / f"{Path(bag_dir).name}_0.mcap"
+    """The first storage file of ``bag_dir`` as rosbag2 names it: ``<dirname>_0.mcap`` (the directory's own
+    name also when it is given as ``.`` or ``..``)."""
+    return Path(bag_dir) / f"{Path(bag_dir).resolve().name}_0.mcap"
 
 
 def remove_bag_files(bag_dir: Path | str, *, keep_dir: bool = False) -> None:
