@@ -154,6 +154,35 @@ def test_repair_dot_inside_the_bag_directory_names_the_file_after_the_directory(
         assert reader.message_count == meta["message_count"] >= 200
 
 
+def test_forced_repair_never_replaces_the_kept_original_and_discards_nothing_of_a_complete_file(
+        tmp_path: Path) -> None:
+    """`bag repair --force` on a repaired bag moved the complete file over `<file>.partial`, the torn
+    recording kept by the first repair; and it said "discarded 8 bytes of torn tail: none" of a complete file
+    (the 8 bytes are its closing magic; review)."""
+    import json
+
+    proc, bag = _start(tmp_path, flush_after=200)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    cli = [sys.executable, "-m", "wingtunnel", "bag", "repair", str(bag)]
+    first = json.loads(subprocess.run([*cli, "--json"], capture_output=True, text=True, check=True).stdout)
+    assert first["repaired"] and first["partial_kept"] == "killed_0.mcap.partial"
+    torn = (bag / "killed_0.mcap.partial").read_bytes()
+    repaired = (bag / "killed_0.mcap").read_bytes()
+    forced = json.loads(subprocess.run([*cli, "--force", "--json"], capture_output=True, text=True,
+                                       check=True).stdout)
+    assert forced["was_complete"] and forced["bytes_discarded"] == 0
+    assert forced["messages_recovered"] == first["messages_recovered"]
+    assert (bag / "killed_0.mcap.partial").read_bytes() == torn  # the torn recording is still there
+    assert forced["partial_kept"] not in ("", "killed_0.mcap.partial")
+    assert (bag / forced["partial_kept"]).read_bytes() == repaired
+    text = subprocess.run([*cli, "--force"], capture_output=True, text=True, check=True).stdout
+    assert "torn tail" not in text and "discarded 8" not in text
+    assert (bag / "killed_0.mcap.partial").read_bytes() == torn
+    with AnyReader([bag], default_typestore=JAZZY) as reader:
+        assert reader.message_count == first["messages_recovered"]
+
+
 def test_unclosed_writer_is_finished_at_interpreter_exit(tmp_path: Path) -> None:
     # a session that dies of an exception (or Ctrl-C) before reaching close(): atexit finishes the bag
     script = tmp_path / "crash.py"

@@ -1,10 +1,11 @@
 """Rebuild a complete bag from a recording that was killed (no summary, no ``metadata.yaml``).
 
-A :class:`~wingtunnel.bags.writer.BagWriter` closes a chunk at least every ``chunk_interval_s``; a
+A :class:`~wingtunnel.bags.writer.BagWriter` closes a chunk at least every ``chunk_interval_s`` of log time; a
 process killed with SIGKILL leaves the header and every finished chunk on disk, and a torn tail.
 :func:`repair_bag` reads the file sequentially up to the last complete chunk, writes a new complete MCAP
 (same schemas, channel metadata and messages, a ``rosbag2`` record, summary and Statistics) and
-``metadata.yaml``. The torn original is kept beside it as ``<file>.partial`` unless ``keep_partial=False``.
+``metadata.yaml``. The torn original is kept beside it as ``<file>.partial`` unless ``keep_partial=False``
+(``<file>.partial.1`` ... when an earlier repair's ``.partial`` is there: that one is never replaced).
 """
 
 from __future__ import annotations
@@ -79,8 +80,9 @@ def repair_bag(bag_dir: Path | str, *, keep_partial: bool = True, force: bool = 
             _rewrite(bag, src, report, keep_partial=False, in_place_ok=True)
         return report
 
-    report = RepairReport(str(bag), src.name, scan.complete, True, 0,
-                          bytes_discarded=max(0, src.stat().st_size - scan.good_bytes),
+    # a complete file (--force) was read to its end: its last 8 bytes, the closing magic, are no record
+    discarded = 0 if scan.complete else max(0, src.stat().st_size - scan.good_bytes)
+    report = RepairReport(str(bag), src.name, scan.complete, True, 0, bytes_discarded=discarded,
                           tail_error=scan.error)
     _rewrite(bag, src, report, keep_partial=keep_partial, in_place_ok=False)
     return report
@@ -95,6 +97,17 @@ def _metadata_problem(bag: Path) -> str:
     except ConfigError as exc:
         return str(exc).split("; `wingtunnel bag repair`")[0].removeprefix(f"bag {str(bag)!r}: ")
     return ""
+
+
+def _unused(path: Path) -> Path:
+    """``path``, or ``path.1``, ``path.2`` ... the first that does not exist (an earlier repair's
+    ``.partial`` is the torn recording itself: a later ``--force`` must not replace it)."""
+    k = 0
+    candidate = path
+    while candidate.exists():
+        k += 1
+        candidate = path.with_name(f"{path.name}.{k}")
+    return candidate
 
 
 def _qos(text: str) -> QoS:
@@ -149,7 +162,7 @@ def _rewrite(bag: Path, src: Path, report: RepairReport, *, keep_partial: bool, 
     final = mcap_path_of(bag)
     if report.repaired:
         if keep_partial:
-            partial = src.with_name(src.name + ".partial")
+            partial = _unused(src.with_name(src.name + ".partial"))  # never over an earlier original
             src.replace(partial)
             report.partial_kept = partial.name
         else:

@@ -76,6 +76,9 @@ def run(args: argparse.Namespace) -> int:
         elif not report.repaired:
             print(f"{report.bag_dir}: {report.mcap_file} is complete ({report.messages_recovered} messages); "
                   "nothing to repair")
+        elif report.was_complete:  # --force on a complete file: read to its end, nothing discarded
+            print(f"{report.bag_dir}: rewrote {report.mcap_file}, which was complete "
+                  f"({report.messages_recovered} messages, nothing discarded)")
         else:
             print(f"{report.bag_dir}: recovered {report.messages_recovered} messages "
                   f"(discarded {report.bytes_discarded} bytes of torn tail: {report.tail_error or 'none'})")
