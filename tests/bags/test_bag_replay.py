@@ -131,3 +131,33 @@ def test_replay_plays_at_send_times_so_a_stalled_recorder_fakes_no_dropout(tmp_p
     res = replay_bag(bag, ["stopper"])
     assert res.recorded_events == [], res.recorded_events  # the live stopper never deployed
     assert res.replayed_events == [], "\n".join(res.event_diff())
+
+
+def test_every_recorded_command_is_compared_also_where_commands_share_a_stamp(tmp_path: Path) -> None:
+    """A flutter session without stopper: the lasers go out of range, their readings are rejected and the
+    controller's commands keep the stamp of its newest accepted sample. The replay paired commands by stamp
+    alone, so those collapsed and were never compared (82 of 999 in review): a difference among them could
+    not show. Paired by (stamp, occurrence), every one is compared."""
+    from wingtunnel.bags.replay import _compare_stream
+    from wingtunnel.config.session import load_session
+    from wingtunnel.nodes import messages as mk
+    from wingtunnel.nodes.session_run import run_session
+
+    bag = tmp_path / "nostop"
+    cfg = load_session(None, {"duration_s": 2.0, "airspeed": {"kind": "constant", "airspeed_m_s": 57.0},
+                              "controller": {"enabled": False}, "stopper": {"enabled": False},
+                              "bag": {"enabled": True, "dir": str(bag)}})
+    run_session(cfg, "inproc")
+    stamps = [(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)
+              for m in BagReader(bag).messages(["/wing/command"])]
+    assert len(set(stamps)) < len(stamps)  # the case: commands that share a stamp
+    stream = replay_bag(bag, ["controller"]).streams["/wing/command"]
+    assert stream["recorded"] == stream["replayed"] == stream["paired"] == len(stamps)
+    assert stream["identical"]
+
+    # two commands with one stamp, the first of them different: a difference, found
+    def cmd(t_ns: int, v: float) -> tuple[int, object]:
+        return t_ns, mk.joint_state(1_000_000, ["piezo_inboard"], [v])
+
+    res = _compare_stream([cmd(1, 1.0), cmd(2, 2.0)], [cmd(1, 5.0), cmd(2, 2.0)])
+    assert res["paired"] == 2 and not res["identical"] and res["max_abs_diff"] == pytest.approx(4.0)

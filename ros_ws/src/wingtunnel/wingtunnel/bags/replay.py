@@ -22,7 +22,8 @@ subscribe to, on the bag's time:
   nodes are reduced to **events** (:func:`extract_events`): stopper ``deploy`` / ``retract`` from
   ``/stopper/command`` (time = ``header.stamp``, cause from ``/safety/state``), ``speed_request`` from
   ``/tunnel/speed_request``, ``state:<name>`` transitions of ``/safety/state``. Streams such as
-  ``/wing/command`` are compared sample by sample (paired by ``header.stamp``).
+  ``/wing/command`` are compared sample by sample (paired by ``header.stamp`` and, among messages with the
+  same stamp, by their order).
 
 The result is ``identical`` when the event lists are equal and every compared stream matches exactly. For a
 bag recorded on inproc the replay is exact (same instants, same order); for a dds bag (receive times on a
@@ -291,9 +292,24 @@ def _diag_from(msg: Any, excluded: set[str]) -> Any | None:
     return type(msg)(header=msg.header, status=keep)
 
 
+def _by_stamp(items: list[tuple[int, Any]]) -> dict[tuple[int, int], Any]:
+    """``{(stamp, k): msg}``: the k-th message (in order) with that stamp. Commands can share a stamp: the
+    controller stamps each with its newest accepted sample's, which repeats while readings are rejected
+    (lasers out of range) or missing."""
+    seen: dict[int, int] = {}
+    out: dict[tuple[int, int], Any] = {}
+    for t, m in items:
+        stamp = _stamp_ns(m, t)
+        k = seen.get(stamp, 0)
+        seen[stamp] = k + 1
+        out[(stamp, k)] = m
+    return out
+
+
 def _compare_stream(recorded: list[tuple[int, Any]], replayed: list[tuple[int, Any]]) -> dict[str, Any]:
-    rec = {_stamp_ns(m, t): m for t, m in recorded}
-    rep = {_stamp_ns(m, t): m for t, m in replayed}
+    """Sample-by-sample comparison of a stream, paired by (``header.stamp``, occurrence of that stamp)."""
+    rec = _by_stamp(recorded)
+    rep = _by_stamp(replayed)
     common = sorted(set(rec) & set(rep))
     max_diff = 0.0
     for k in common:
@@ -347,7 +363,8 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
     for name, keys in (param_overrides or {}).items():  # a typo must not replay unchanged as "identical"
         if name not in nodes:
             raise ConfigError(f"--param {name}.{next(iter(keys), '')}: {name!r} is not replayed (--nodes "
-                              f"{', '.join(nodes)}); nodes that can be: {', '.join(sorted(REPLAYABLE_NODES))}")
+                              f"{', '.join(nodes)}); nodes that can be: "
+                              f"{', '.join(sorted(REPLAYABLE_NODES))}")
         known = {f.name for f in importlib.import_module(REPLAYABLE_NODES[name]).PARAMETERS}
         for key in keys:
             if key not in known:
