@@ -130,3 +130,35 @@ def test_export_csv_columns_and_values(synthetic_bag: SyntheticBag, tmp_path: Pa
 def test_export_unknown_topic_is_config_error(synthetic_bag: SyntheticBag, tmp_path: Path) -> None:
     out = _cli("bag", "export", str(synthetic_bag.path), "--csv", str(tmp_path), "--topics", "/nope")
     assert out.returncode == 2 and "/nope" in out.stderr
+
+
+def test_export_skips_a_topic_of_a_type_outside_the_jazzy_typestore(tmp_path: Path) -> None:
+    """A rosbag2 bag with a package's own message type (here my_pkg/msg/Reading, defined only by the bag's
+    schema): `bag export --csv` crashed with a KeyError traceback (review). Exporting every topic skips it
+    with a warning line naming topic and type; asking for it with --topics is a one-line error."""
+    import struct
+
+    from wingtunnel.bags.writer import BagWriter
+
+    bag = tmp_path / "custom"
+    with BagWriter(bag) as w:
+        w.add_topic("/my/reading", "my_pkg/msg/Reading", schema_text="int32 value\n",
+                    type_hash="RIHS01_" + "0" * 64)
+        for k in range(5):
+            w.write_cdr("/my/reading", b"\x00\x01\x00\x00" + struct.pack("<i", k), k * 10**6)
+            w.write("/clock", JAZZY.types["rosgraph_msgs/msg/Clock"](
+                clock=JAZZY.types["builtin_interfaces/msg/Time"](sec=0, nanosec=k * 10**6)), k * 10**6)
+    out = _cli("bag", "export", str(bag), "--csv", str(tmp_path / "csv"), "--json")
+    assert out.returncode == 0, out.stderr
+    assert "Traceback" not in out.stderr
+    warnings = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(warnings) == 1 and "warning" in warnings[0]
+    assert "/my/reading" in warnings[0] and "my_pkg/msg/Reading" in warnings[0]
+    files = json.loads(out.stdout)
+    assert list(files) == ["/clock"]
+    with open(files["/clock"], newline="") as fh:
+        assert len(list(csv.DictReader(fh))) == 5
+    named = _cli("bag", "export", str(bag), "--csv", str(tmp_path / "csv2"), "--topics", "/my/reading")
+    assert named.returncode == 2 and "Traceback" not in named.stderr
+    lines = [ln for ln in named.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "/my/reading" in lines[0] and "my_pkg/msg/Reading" in lines[0]

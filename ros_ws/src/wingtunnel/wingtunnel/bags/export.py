@@ -6,6 +6,10 @@ message has a parallel ``name`` list (JointState: ``position.piezo_inboard``), w
 ``name`` (DiagnosticStatus: ``status.safety.level``) or are key/value pairs (``status.safety.values.cause``).
 The columns of a topic are the union over all its messages, in order of first appearance; a cell a message
 does not have stays empty.
+
+A topic whose type is not in the Jazzy typestore (a rosbag2 bag with a package's own messages) cannot be
+decoded: exporting every topic skips it with a warning line (a one-line error when that leaves none); naming
+it in ``topics`` is a one-line error.
 """
 
 from __future__ import annotations
@@ -13,13 +17,14 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-from collections.abc import Iterable
+import sys
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from wingtunnel.bags.reader import BagReader
+from wingtunnel.bags.reader import BagReader, decodable
 from wingtunnel.errors import ConfigError
 from wingtunnel.msgs.typestore import TYPESTORE
 
@@ -110,13 +115,36 @@ def csv_name(topic: str) -> str:
     return topic.strip("/").replace("/", ".") + ".csv"
 
 
-def export_csv(bag: Path | str, out_dir: Path | str, topics: Iterable[str] | None = None) -> dict[str, Path]:
-    """Write one CSV per topic of ``bag`` into ``out_dir``; returns ``{topic: path}``."""
+def _warn(line: str) -> None:
+    print(f"warning: {line}", file=sys.stderr)
+
+
+def export_csv(bag: Path | str, out_dir: Path | str, topics: Iterable[str] | None = None, *,
+               warn: Callable[[str], None] = _warn) -> dict[str, Path]:
+    """Write one CSV per topic of ``bag`` into ``out_dir``; returns ``{topic: path}``.
+
+    With ``topics`` None (every topic), a topic of a type outside the Jazzy typestore is skipped and
+    ``warn`` gets one line naming it and its type (:class:`ConfigError` when no topic is left); such a topic
+    named in ``topics`` is a :class:`ConfigError`.
+    """
     reader = BagReader(bag)
     wanted = sorted(reader.topics) if topics is None else list(topics)
     unknown = [t for t in wanted if t not in reader.topics]
     if unknown:
         raise ConfigError(f"--topics: {unknown[0]!r} is not in the bag; bag topics: {sorted(reader.topics)}")
+    foreign = [t for t in wanted if not decodable(reader.topics[t].typename)]
+    if foreign and topics is not None:
+        t = foreign[0]
+        raise ConfigError(f"--topics: {t}: message type {reader.topics[t].typename!r} is not in the Jazzy "
+                          f"typestore; it cannot be decoded to CSV")
+    if foreign and len(foreign) == len(wanted):
+        types = sorted({reader.topics[t].typename for t in foreign})
+        raise ConfigError(f"no topic of the bag can be decoded to CSV: their types ({', '.join(types)}) are "
+                          f"not in the Jazzy typestore")
+    for t in foreign:
+        warn(f"skipped {t}: message type {reader.topics[t].typename!r} is not in the Jazzy typestore "
+             f"(it cannot be decoded to CSV)")
+    wanted = [t for t in wanted if t not in foreign]
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)

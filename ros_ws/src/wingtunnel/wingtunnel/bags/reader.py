@@ -31,8 +31,8 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import typestore
 from wingtunnel.transport.port import QoS
 
-__all__ = ["MCAP_MAGIC", "BagMessage", "BagReader", "BagTopic", "TolerantScan", "iter_records_tolerant",
-           "not_mcap_reason", "storage_files"]
+__all__ = ["MCAP_MAGIC", "BagMessage", "BagReader", "BagTopic", "TolerantScan", "decodable",
+           "iter_records_tolerant", "not_mcap_reason", "storage_files"]
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 """The 8 bytes an MCAP file begins and ends with."""
@@ -62,13 +62,25 @@ class BagMessage:
 
     @property
     def msg(self) -> Any:
-        """The decoded typestore dataclass."""
-        return _decoder(self.typename)(self.data)
+        """The decoded typestore dataclass; :class:`ConfigError` naming the topic and the type for a type
+        outside the Jazzy typestore (e.g. a package's own message in a rosbag2 bag)."""
+        try:
+            decode = _decoder(self.typename)
+        except ConfigError as exc:
+            raise ConfigError(f"topic {self.topic}: {exc}") from None
+        return decode(self.data)
+
+
+def decodable(typename: str) -> bool:
+    """Whether messages of ``typename`` can be decoded (the type is in the Jazzy typestore)."""
+    return typename in typestore.TYPESTORE.types
 
 
 @cache
 def _decoder(typename: str) -> Callable[[bytes], Any]:
     """The fast generated CDR decoder of ``typename`` (same dataclasses as rosbags'), else rosbags'."""
+    if not decodable(typename):
+        raise ConfigError(f"message type {typename!r} is not in the Jazzy typestore: it cannot be decoded")
     try:
         from wingtunnel.msgs.cdr import decoder
         return decoder(typename)

@@ -14,7 +14,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     info = sub.add_parser("info", help="topics, types, counts, rates and duration (like ros2 bag info)")
     info.add_argument("bag", help="bag directory (metadata.yaml + .mcap) or .mcap file")
     info.add_argument("--json", action="store_true", help="print one JSON object")
-    exp = sub.add_parser("export", help="export messages, one CSV per topic with flat columns")
+    exp = sub.add_parser("export", help="export messages, one CSV per topic with flat columns (a topic of a "
+                         "type outside the Jazzy typestore is skipped with a warning, or an error if named "
+                         "with --topics)")
     exp.add_argument("bag")
     exp.add_argument("--csv", required=True, metavar="DIR", help="output directory for the CSV files")
     exp.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics (default: all)")
@@ -58,7 +60,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.bag_command == "export":
         from wingtunnel.bags.export import export_csv
-        paths = export_csv(args.bag, args.csv, args.topics)
+        def warn(line: str) -> None:
+            print(f"wingtunnel bag export: warning: {line}", file=sys.stderr)
+
+        paths = export_csv(args.bag, args.csv, args.topics, warn=warn)
         if args.json:
             print(json.dumps({t: str(p) for t, p in paths.items()}))
         else:
