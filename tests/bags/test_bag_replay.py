@@ -161,3 +161,23 @@ def test_every_recorded_command_is_compared_also_where_commands_share_a_stamp(tm
 
     res = _compare_stream([cmd(1, 1.0), cmd(2, 2.0)], [cmd(1, 5.0), cmd(2, 2.0)])
     assert res["paired"] == 2 and not res["identical"] and res["max_abs_diff"] == pytest.approx(4.0)
+
+
+def test_a_bag_without_any_input_of_the_replayed_node_is_a_one_line_error(tmp_path: Path) -> None:
+    """Replaying a bag that has none of the stopper's inputs printed empty inputs and "identical: yes" with
+    exit status 0 (review): nothing had been compared. A declared but empty input topic is no input either."""
+    from wingtunnel.bags.writer import BagWriter
+    from wingtunnel.nodes import messages as mk
+
+    bag = tmp_path / "no_inputs"
+    with BagWriter(bag) as w:
+        w.add_topic("/wing/laser/tip_le", "sensor_msgs/msg/Range")  # declared, no message
+        for k in range(100):
+            w.write("/wing/true_state", mk.joint_state(k * 10**6, ["q0"], [0.0]), k * 10**6,
+                    typename="sensor_msgs/msg/JointState")
+    out = subprocess.run([sys.executable, "-m", "wingtunnel", "replay", str(bag), "--fast"],
+                         capture_output=True, text=True)
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert "identical" not in out.stdout and "Traceback" not in out.stderr
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "nothing to replay" in lines[0] and "/wing/laser/tip_le" in lines[0]

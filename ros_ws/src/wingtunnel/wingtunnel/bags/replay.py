@@ -25,6 +25,9 @@ subscribe to, on the bag's time:
   ``/wing/command`` are compared sample by sample (paired by ``header.stamp`` and, among messages with the
   same stamp, by their order).
 
+A bag with no message on any topic the replayed nodes subscribe to is a :class:`ConfigError` (one line naming
+those topics): with nothing fed, the fresh nodes only idle, and "identical" would say nothing.
+
 The result is ``identical`` when the event lists are equal and every compared stream matches exactly. For a
 bag recorded on inproc the replay is exact (same instants, same order); for a dds bag (receive times on a
 real clock) the inputs are quantised to the grid and small differences are expected.
@@ -328,6 +331,13 @@ def _compare_stream(recorded: list[tuple[int, Any]], replayed: list[tuple[int, A
             "max_abs_diff": max_diff, "identical": identical}
 
 
+def _close(replayed: Mapping[str, _Replayed]) -> None:
+    for rp in replayed.values():
+        close = getattr(rp.obj, "close", None)
+        if callable(close):
+            close()
+
+
 def _node_values(name: str, recorded: Mapping[str, Mapping[str, Any]], topics: Mapping[str, Any],
                  overrides: Mapping[str, Mapping[str, Any]] | None) -> tuple[dict[str, Any], str]:
     if name in recorded:
@@ -456,6 +466,14 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
     diag_type = "diagnostic_msgs/msg/DiagnosticArray"
     input_topics = sorted({t for rp in replayed.values() for t in rp.tap.subscribed if t in topics
                            and (t not in published_by_test or topics[t].typename == diag_type)})
+    if not any(topics[t].message_count for t in input_topics):
+        # nothing would be fed: the nodes would only idle, and "identical" would mean nothing
+        wanted = sorted({t for rp in replayed.values() for t, typename in rp.tap.subscribed.items()
+                         if t not in published_by_test or typename == diag_type})
+        _close(replayed)
+        sim.shutdown()
+        raise ConfigError(f"bag {str(bag)!r}: no message on any input topic of the replayed "
+                          f"{', '.join(nodes)} ({', '.join(wanted)}); nothing to replay")
     state["inputs"] = sorted(reader.messages(input_topics), key=play_time_ns)  # stable: log order on ties
     state["times"] = [play_time_ns(m) for m in state["inputs"]]
     state["pubs"] = {t: player.create_publisher(topics[t].typename, t, topics[t].qos) for t in input_topics}
@@ -478,10 +496,7 @@ def replay_bag(bag: Path | str, nodes: Sequence[str] = ("stopper",), *, rate: fl
         feed(t0)  # messages logged at the session start
         sim.spin(until_ns=end)
     finally:
-        for rp in replayed.values():
-            close = getattr(rp.obj, "close", None)
-            if callable(close):
-                close()
+        _close(replayed)
         sim.shutdown()
         if state["dds"] is not None:
             state["dds"].shutdown()

@@ -6,7 +6,8 @@ import argparse
 import json
 
 HELP = ("replay a bag into fresh stopper/controller nodes and compare their events with the recording "
-        "(exit status 1 when they differ)")
+        "(exit status 1 when they differ; 2, an error, when the bag has no message on any of the nodes' "
+        "input topics)")
 
 
 def _param(text: str) -> tuple[str, str, object]:
