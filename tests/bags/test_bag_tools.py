@@ -44,6 +44,37 @@ def test_info_json_matches_independent_count(synthetic_bag: SyntheticBag) -> Non
     assert info["ros_distro"] == "jazzy"
 
 
+def test_info_rates_of_an_unchunked_mcap(synthetic_bag: SyntheticBag, tmp_path: Path) -> None:
+    """An MCAP written without chunks (mcap's `use_chunking=False`, a valid file other writers produce) has
+    no chunk index: every rate showed 0.00 Hz (review). The same messages give the same rates."""
+    from mcap.reader import make_reader
+    from mcap.writer import Writer
+
+    unchunked = tmp_path / "unchunked.mcap"
+    with open(next(synthetic_bag.path.glob("*.mcap")), "rb") as src, open(unchunked, "wb") as dst:
+        writer = Writer(dst, use_chunking=False)
+        writer.start(profile="ros2", library="test")
+        schemas: dict[int, int] = {}
+        channels: dict[int, int] = {}
+        for schema, channel, message in make_reader(src).iter_messages(log_time_order=True):
+            assert schema is not None
+            if schema.id not in schemas:
+                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+            if channel.id not in channels:
+                channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
+                                                               schemas[schema.id], channel.metadata)
+            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time)
+        writer.finish()
+    out = _cli("bag", "info", str(unchunked), "--json")
+    assert out.returncode == 0, out.stderr
+    info = json.loads(out.stdout)
+    assert info["chunk_count"] == 0
+    rates = {t["name"]: t["rate_hz"] for t in info["topics"]}
+    assert rates["/wing/laser/tip_le"] == pytest.approx(1000.0)
+    assert rates["/wing/command"] == pytest.approx(500.0)
+    assert rates["/safety/state"] == pytest.approx(10.0)
+
+
 def test_info_text_lists_every_topic(synthetic_bag: SyntheticBag) -> None:
     out = _cli("bag", "info", str(synthetic_bag.path))
     assert out.returncode == 0, out.stderr
@@ -99,3 +130,35 @@ def test_export_csv_columns_and_values(synthetic_bag: SyntheticBag, tmp_path: Pa
 def test_export_unknown_topic_is_config_error(synthetic_bag: SyntheticBag, tmp_path: Path) -> None:
     out = _cli("bag", "export", str(synthetic_bag.path), "--csv", str(tmp_path), "--topics", "/nope")
     assert out.returncode == 2 and "/nope" in out.stderr
+
+
+def test_export_skips_a_topic_of_a_type_outside_the_jazzy_typestore(tmp_path: Path) -> None:
+    """A rosbag2 bag with a package's own message type (here my_pkg/msg/Reading, defined only by the bag's
+    schema): `bag export --csv` crashed with a KeyError traceback (review). Exporting every topic skips it
+    with a warning line naming topic and type; asking for it with --topics is a one-line error."""
+    import struct
+
+    from wingtunnel.bags.writer import BagWriter
+
+    bag = tmp_path / "custom"
+    with BagWriter(bag) as w:
+        w.add_topic("/my/reading", "my_pkg/msg/Reading", schema_text="int32 value\n",
+                    type_hash="RIHS01_" + "0" * 64)
+        for k in range(5):
+            w.write_cdr("/my/reading", b"\x00\x01\x00\x00" + struct.pack("<i", k), k * 10**6)
+            w.write("/clock", JAZZY.types["rosgraph_msgs/msg/Clock"](
+                clock=JAZZY.types["builtin_interfaces/msg/Time"](sec=0, nanosec=k * 10**6)), k * 10**6)
+    out = _cli("bag", "export", str(bag), "--csv", str(tmp_path / "csv"), "--json")
+    assert out.returncode == 0, out.stderr
+    assert "Traceback" not in out.stderr
+    warnings = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    assert len(warnings) == 1 and "warning" in warnings[0]
+    assert "/my/reading" in warnings[0] and "my_pkg/msg/Reading" in warnings[0]
+    files = json.loads(out.stdout)
+    assert list(files) == ["/clock"]
+    with open(files["/clock"], newline="") as fh:
+        assert len(list(csv.DictReader(fh))) == 5
+    named = _cli("bag", "export", str(bag), "--csv", str(tmp_path / "csv2"), "--topics", "/my/reading")
+    assert named.returncode == 2 and "Traceback" not in named.stderr
+    lines = [ln for ln in named.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "/my/reading" in lines[0] and "my_pkg/msg/Reading" in lines[0]

@@ -20,12 +20,34 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from wingtunnel.bags.metadata import METADATA_FILENAME, BagMetadata, load_metadata, qos_from_rosbag2
+from wingtunnel.bags.metadata import (
+    METADATA_FILENAME,
+    BagMetadata,
+    load_metadata,
+    qos_from_rosbag2,
+    read_metadata_map,
+)
 from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import typestore
 from wingtunnel.transport.port import QoS
 
-__all__ = ["BagMessage", "BagReader", "BagTopic", "TolerantScan", "iter_records_tolerant", "storage_files"]
+__all__ = ["MCAP_MAGIC", "BagMessage", "BagReader", "BagTopic", "TolerantScan", "decodable",
+           "iter_records_tolerant", "not_mcap_reason", "storage_files"]
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+"""The 8 bytes an MCAP file begins and ends with."""
+_MIN_COMPLETE_BYTES = 8 + 17 + 29 + 8
+"""Magic, the smallest Header record, the Footer record, magic: a complete MCAP file is at least this long."""
+
+
+def not_mcap_reason(path: Path | str) -> str:
+    """Why ``path`` is not an MCAP file at all (its first bytes are not the MCAP magic), or ``""`` when it
+    begins as one — or is too short to tell (an empty file, a recording torn within its first 8 bytes)."""
+    with open(path, "rb") as fh:
+        head = fh.read(len(MCAP_MAGIC))
+    if MCAP_MAGIC.startswith(head):
+        return ""
+    return f"not an MCAP file (it does not begin with the MCAP magic; first bytes {head!r})"
 
 
 @dataclass(frozen=True)
@@ -40,13 +62,25 @@ class BagMessage:
 
     @property
     def msg(self) -> Any:
-        """The decoded typestore dataclass."""
-        return _decoder(self.typename)(self.data)
+        """The decoded typestore dataclass; :class:`ConfigError` naming the topic and the type for a type
+        outside the Jazzy typestore (e.g. a package's own message in a rosbag2 bag)."""
+        try:
+            decode = _decoder(self.typename)
+        except ConfigError as exc:
+            raise ConfigError(f"topic {self.topic}: {exc}") from None
+        return decode(self.data)
+
+
+def decodable(typename: str) -> bool:
+    """Whether messages of ``typename`` can be decoded (the type is in the Jazzy typestore)."""
+    return typename in typestore.TYPESTORE.types
 
 
 @cache
 def _decoder(typename: str) -> Callable[[bytes], Any]:
     """The fast generated CDR decoder of ``typename`` (same dataclasses as rosbags'), else rosbags'."""
+    if not decodable(typename):
+        raise ConfigError(f"message type {typename!r} is not in the Jazzy typestore: it cannot be decoded")
     try:
         from wingtunnel.msgs.cdr import decoder
         return decoder(typename)
@@ -68,9 +102,7 @@ class BagTopic:
 def _check_storage(bag_dir: Path) -> None:
     """Refuse, with the fix, what rosbag2 can write but this reader does not: sqlite3 storage, whole-file
     compression (``ros2 bag record --compression-mode file``: ``*.mcap.zstd``)."""
-    import yaml
-    info = (yaml.safe_load((bag_dir / METADATA_FILENAME).read_text(encoding="utf-8")) or {}).get(
-        "rosbag2_bagfile_information") or {}
+    info = read_metadata_map(bag_dir)  # ConfigError naming metadata.yaml when it is unreadable
     storage = str(info.get("storage_identifier", "mcap") or "mcap")
     if storage != "mcap":
         raise ConfigError(f"bag {str(bag_dir)!r}: storage_identifier {storage!r} in metadata.yaml; only mcap "
@@ -133,11 +165,23 @@ class BagReader:
 
     def _summaries(self) -> Iterator[Any]:
         for f in self.files:
+            try:
+                wrong = not_mcap_reason(f)
+                size = f.stat().st_size
+            except OSError as exc:
+                raise ConfigError(f"bag {str(f)!r}: cannot read ({exc.strerror})") from None
+            if wrong:  # nothing to repair: say what it is not
+                raise ConfigError(f"bag {str(f)!r}: {wrong}")
+            if size < _MIN_COMPLETE_BYTES:  # the footer cannot be there (get_summary seeks before the start)
+                what = "empty file" if size == 0 else f"{size} bytes, shorter than an MCAP header and footer"
+                raise ConfigError(f"bag {str(f)!r}: not a complete MCAP file ({what}); "
+                                  f"try `wingtunnel bag repair`")
             with open(f, "rb") as fh:
                 try:
                     summary = make_reader(fh).get_summary()
-                except (McapError, struct.error, EOFError, ValueError) as exc:
-                    raise ConfigError(f"bag {str(f)!r}: not a complete MCAP file ({exc}); "
+                except (McapError, struct.error, EOFError, ValueError, OSError) as exc:
+                    why = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+                    raise ConfigError(f"bag {str(f)!r}: not a complete MCAP file ({why}); "
                                       f"try `wingtunnel bag repair`") from None
             if summary is None:
                 raise ConfigError(f"bag {str(f)!r}: MCAP file has no summary; try `wingtunnel bag repair`")

@@ -1,10 +1,11 @@
 """Rebuild a complete bag from a recording that was killed (no summary, no ``metadata.yaml``).
 
-A :class:`~wingtunnel.bags.writer.BagWriter` closes a chunk at least every ``chunk_interval_s``; a
+A :class:`~wingtunnel.bags.writer.BagWriter` closes a chunk at least every ``chunk_interval_s`` of log time; a
 process killed with SIGKILL leaves the header and every finished chunk on disk, and a torn tail.
 :func:`repair_bag` reads the file sequentially up to the last complete chunk, writes a new complete MCAP
 (same schemas, channel metadata and messages, a ``rosbag2`` record, summary and Statistics) and
-``metadata.yaml``. The torn original is kept beside it as ``<file>.partial`` unless ``keep_partial=False``.
+``metadata.yaml``. The torn original is kept beside it as ``<file>.partial`` unless ``keep_partial=False``
+(``<file>.partial.1`` ... when an earlier repair's ``.partial`` is there: that one is never replaced).
 """
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ from pathlib import Path
 import yaml
 from mcap.records import Channel, Schema
 
-from wingtunnel.bags.metadata import METADATA_FILENAME, qos_from_rosbag2
-from wingtunnel.bags.reader import TolerantScan, iter_records_tolerant
+from wingtunnel.bags.metadata import METADATA_FILENAME, load_metadata, qos_from_rosbag2
+from wingtunnel.bags.reader import TolerantScan, iter_records_tolerant, not_mcap_reason
 from wingtunnel.bags.writer import BagWriter, mcap_path_of
 from wingtunnel.errors import ConfigError
 from wingtunnel.transport.port import QoS
@@ -38,6 +39,8 @@ class RepairReport:
     bytes_discarded: int = 0
     tail_error: str = ""
     partial_kept: str = ""
+    metadata_rewritten: str = ""
+    """Why ``metadata.yaml`` of a complete file was (re)written: it was missing or unreadable."""
 
     def as_dict(self) -> dict[str, object]:
         return dict(self.__dict__)
@@ -56,26 +59,55 @@ def _storage_file(bag_dir: Path) -> Path:
 def repair_bag(bag_dir: Path | str, *, keep_partial: bool = True, force: bool = False) -> RepairReport:
     """Make ``bag_dir`` a complete bag again; returns what was recovered.
 
-    A file that already ends with a footer is left alone (only a missing ``metadata.yaml`` is written),
-    unless ``force``.
+    A file that already ends with a footer is left alone (only a missing or unreadable ``metadata.yaml`` is
+    written anew), unless ``force``.
     """
     bag = Path(bag_dir)
     if not bag.is_dir():
         raise ConfigError(f"bag {str(bag)!r}: not a bag directory")
     src = _storage_file(bag)
+    wrong = not_mcap_reason(src)
+    if wrong:  # not a torn recording: "repairing" it would make an empty bag (and drop the file)
+        raise ConfigError(f"bag {str(bag)!r}: {src.name} is {wrong}; nothing to repair, the file is left "
+                          f"as it is")
     scan = TolerantScan({}, {}, [], False, 0)
     probe = sum(1 for _ in iter_records_tolerant(src, scan))
     if scan.complete and not force:
         report = RepairReport(str(bag), src.name, True, False, probe)
-        if not (bag / METADATA_FILENAME).exists():
+        problem = _metadata_problem(bag)
+        if problem:  # an unreadable metadata.yaml is as good as none: written anew from the file
+            report.metadata_rewritten = problem
             _rewrite(bag, src, report, keep_partial=False, in_place_ok=True)
         return report
 
-    report = RepairReport(str(bag), src.name, scan.complete, True, 0,
-                          bytes_discarded=max(0, src.stat().st_size - scan.good_bytes),
+    # a complete file (--force) was read to its end: its last 8 bytes, the closing magic, are no record
+    discarded = 0 if scan.complete else max(0, src.stat().st_size - scan.good_bytes)
+    report = RepairReport(str(bag), src.name, scan.complete, True, 0, bytes_discarded=discarded,
                           tail_error=scan.error)
     _rewrite(bag, src, report, keep_partial=keep_partial, in_place_ok=False)
     return report
+
+
+def _metadata_problem(bag: Path) -> str:
+    """Why ``bag``'s metadata.yaml cannot be used ("" when it can)."""
+    if not (bag / METADATA_FILENAME).exists():
+        return f"{METADATA_FILENAME} was missing"
+    try:
+        load_metadata(bag)
+    except ConfigError as exc:
+        return str(exc).split("; `wingtunnel bag repair`")[0].removeprefix(f"bag {str(bag)!r}: ")
+    return ""
+
+
+def _unused(path: Path) -> Path:
+    """``path``, or ``path.1``, ``path.2`` ... the first that does not exist (an earlier repair's
+    ``.partial`` is the torn recording itself: a later ``--force`` must not replace it)."""
+    k = 0
+    candidate = path
+    while candidate.exists():
+        k += 1
+        candidate = path.with_name(f"{path.name}.{k}")
+    return candidate
 
 
 def _qos(text: str) -> QoS:
@@ -90,7 +122,7 @@ def _rewrite(bag: Path, src: Path, report: RepairReport, *, keep_partial: bool, 
     work = bag / ".repair"
     if work.exists():
         shutil.rmtree(work)
-    tmp_bag = work / bag.name
+    tmp_bag = work / bag.resolve().name  # its storage file gets the bag's name, also for `bag repair .`
     scan = TolerantScan({}, {}, [], False, 0)
     custom: dict[str, str] = {}
     writer = BagWriter(tmp_bag, chunk_interval_s=3600.0)
@@ -130,7 +162,7 @@ def _rewrite(bag: Path, src: Path, report: RepairReport, *, keep_partial: bool, 
     final = mcap_path_of(bag)
     if report.repaired:
         if keep_partial:
-            partial = src.with_name(src.name + ".partial")
+            partial = _unused(src.with_name(src.name + ".partial"))  # never over an earlier original
             src.replace(partial)
             report.partial_kept = partial.name
         else:

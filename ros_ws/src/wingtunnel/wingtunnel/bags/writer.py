@@ -12,9 +12,11 @@ The MCAP file follows rosbag2_storage_mcap (``rosbag2_storage_mcap/src/mcap_stor
 
 The file is written with the ``mcap`` library's writer under the ``ros2`` profile (``mcap-ros2-support``'s own
 writer adds no channel metadata and no ``rosbag2`` record, so it is not used for writing). Chunks are
-zstd-compressed and bounded both in size (``chunk_size_bytes``) and in wall-clock age (``chunk_interval_s``):
-a process killed with SIGKILL loses at most the chunk in progress, and ``wingtunnel bag repair`` rebuilds a
-complete bag from the rest.
+zstd-compressed and bounded both in size (``chunk_size_bytes``) and in age (``chunk_interval_s`` of the
+messages' log time, which on a wall-clock session follows wall time): a process killed with SIGKILL loses at
+most the chunk in progress, and ``wingtunnel bag repair`` rebuilds a complete bag from the rest. Nothing
+depends on the wall clock, so an inproc session (log time = simulated time) writes the same bytes however fast
+the machine runs it.
 """
 
 from __future__ import annotations
@@ -23,7 +25,6 @@ import atexit
 import contextlib
 import signal
 import threading
-import time
 from collections.abc import Callable, Mapping
 from functools import cache
 from pathlib import Path
@@ -40,7 +41,7 @@ from wingtunnel.errors import ConfigError
 from wingtunnel.msgs import typestore
 from wingtunnel.transport.port import RELIABLE_QOS, QoS
 
-__all__ = ["COMPRESSIONS", "BagWriter", "mcap_path_of"]
+__all__ = ["COMPRESSIONS", "BagWriter", "mcap_path_of", "remove_bag_files"]
 
 COMPRESSIONS: dict[str, CompressionType] = {
     "zstd": CompressionType.ZSTD,
@@ -68,8 +69,23 @@ def _encoder(typename: str) -> Callable[[Any], bytes]:
 
 
 def mcap_path_of(bag_dir: Path) -> Path:
-    """The first storage file of ``bag_dir`` as rosbag2 names it: ``<dirname>_0.mcap``."""
-    return Path(bag_dir) / f"{Path(bag_dir).name}_0.mcap"
+    """The first storage file of ``bag_dir`` as rosbag2 names it: ``<dirname>_0.mcap`` (the directory's own
+    name also when it is given as ``.`` or ``..``)."""
+    return Path(bag_dir) / f"{Path(bag_dir).resolve().name}_0.mcap"
+
+
+def remove_bag_files(bag_dir: Path | str, *, keep_dir: bool = False) -> None:
+    """Remove what a :class:`BagWriter` writes into ``bag_dir`` (its storage file, ``metadata.yaml``), then
+    the directory itself if that leaves it empty (unless ``keep_dir``). Anything else in it is left alone."""
+    from wingtunnel.bags.metadata import METADATA_FILENAME
+
+    bag = Path(bag_dir)
+    for f in (mcap_path_of(bag), bag / METADATA_FILENAME, bag / (METADATA_FILENAME + ".tmp")):
+        with contextlib.suppress(FileNotFoundError):
+            f.unlink()
+    if not keep_dir:
+        with contextlib.suppress(OSError):  # not empty (someone else's files), or already gone
+            bag.rmdir()
 
 
 _HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
@@ -123,7 +139,9 @@ class BagWriter:
         ~1 ms of CPU, 512 KiB (the previous default) 6-10 ms, seen as 10-25 ms receive stalls in a
         default session's bag (docs/benchmarks.md, twelfth session).
     chunk_interval_s
-        A chunk is also closed once it is this old (wall clock), so a killed process loses little.
+        A chunk is also closed once the log time has advanced this much since the first message after the
+        previous such close (or :meth:`flush`), so a killed process loses little. Log time, not wall clock:
+        the file is then a function of the messages alone.
     custom_data
         ``custom_data`` of ``metadata.yaml`` (string to string), e.g. the session config hash.
 
@@ -140,6 +158,7 @@ class BagWriter:
         self.bag_dir = Path(bag_dir)
         if self.bag_dir.exists() and (not self.bag_dir.is_dir() or any(self.bag_dir.iterdir())):
             raise ConfigError(f"bag directory {str(self.bag_dir)!r}: already exists and is not empty")
+        self._created_dir = not self.bag_dir.exists()
         try:
             self.bag_dir.mkdir(parents=True, exist_ok=True)
             self._file: BinaryIO = open(mcap_path_of(self.bag_dir), "wb")
@@ -153,8 +172,8 @@ class BagWriter:
         self._mcap.start(profile="ros2", library=_library())
         self._append = MessageAppender(self._mcap).add  # add_message, byte-identical, at ~1/3 of its cost
         self._file.flush()
-        self._chunk_interval_s = float(chunk_interval_s)
-        self._last_flush = time.monotonic()
+        self._chunk_interval_ns = round(float(chunk_interval_s) * 1e9)
+        self._chunk_t0: int | None = None  # log time that the current interval started at
         self._lock = threading.Lock()
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -239,10 +258,12 @@ class BagWriter:
                 self._t_min = log_time_ns
             if log_time_ns > self._t_max:
                 self._t_max = log_time_ns
-            now = time.monotonic()
-            if now - self._last_flush >= self._chunk_interval_s:
+            t0 = self._chunk_t0
+            if t0 is None:
+                self._chunk_t0 = log_time_ns
+            elif abs(log_time_ns - t0) >= self._chunk_interval_ns:  # abs: a clock stepped back cuts too
                 self._mcap.flush()
-                self._last_flush = now
+                self._chunk_t0 = None
 
     def write(self, topic: str, msg: Any, log_time_ns: int, publish_time_ns: int | None = None,
               typename: str | None = None) -> None:
@@ -273,7 +294,7 @@ class BagWriter:
         with self._lock:
             if not self._closed:
                 self._mcap.flush()
-                self._last_flush = time.monotonic()
+                self._chunk_t0 = None
 
     # -- closing --------------------------------------------------------------------------------------
     def build_metadata(self) -> BagMetadata:
@@ -301,6 +322,19 @@ class BagWriter:
             self.metadata = meta
         atexit.unregister(self.close)
         return meta
+
+    def discard(self) -> None:
+        """Abandon the bag: close the file without finishing it and remove it (and the bag directory, when
+        this writer created it and nothing else is in it). For a recording that never started, so that no
+        empty stub is left to pass as a bag or to block the next recording into the same directory."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self.metadata = self.build_metadata()  # what close() returns from now on; nothing is written
+            self._file.close()
+        atexit.unregister(self.close)
+        remove_bag_files(self.bag_dir, keep_dir=not self._created_dir)  # a directory that was there stays
 
     def _check_open(self) -> None:
         if self._closed:

@@ -14,13 +14,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     info = sub.add_parser("info", help="topics, types, counts, rates and duration (like ros2 bag info)")
     info.add_argument("bag", help="bag directory (metadata.yaml + .mcap) or .mcap file")
     info.add_argument("--json", action="store_true", help="print one JSON object")
-    exp = sub.add_parser("export", help="export messages, one CSV per topic with flat columns")
+    exp = sub.add_parser("export", help="export messages, one CSV per topic with flat columns (a topic of a "
+                         "type outside the Jazzy typestore is skipped with a warning, or an error if named "
+                         "with --topics)")
     exp.add_argument("bag")
     exp.add_argument("--csv", required=True, metavar="DIR", help="output directory for the CSV files")
     exp.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics (default: all)")
     exp.add_argument("--json", action="store_true", help="print {topic: csv path} as JSON")
     rep = sub.add_parser("repair",
-                         help="rebuild a complete bag (mcap + metadata.yaml) from a killed recording")
+                         help="rebuild a complete bag (mcap + metadata.yaml) from a killed recording; "
+                         "a complete file only gets a missing or unreadable metadata.yaml written anew")
     rep.add_argument("bag", help="bag directory")
     rep.add_argument("--no-keep-partial", action="store_true",
                      help="delete the torn original instead of keeping it as <file>.partial")
@@ -60,7 +63,11 @@ def run(args: argparse.Namespace) -> int:
         from wingtunnel.cli._options import output_dir
 
         output_dir(args.csv, "--csv")
-        paths = export_csv(args.bag, args.csv, args.topics)
+
+        def warn(line: str) -> None:
+            print(f"wingtunnel bag export: warning: {line}", file=sys.stderr)
+
+        paths = export_csv(args.bag, args.csv, args.topics, warn=warn)
         if args.json:
             print(json.dumps({t: str(p) for t, p in paths.items()}))
         else:
@@ -72,9 +79,15 @@ def run(args: argparse.Namespace) -> int:
         report = repair_bag(args.bag, keep_partial=not args.no_keep_partial, force=args.force)
         if args.json:
             print(json.dumps(report.as_dict()))
+        elif not report.repaired and report.metadata_rewritten:
+            print(f"{report.bag_dir}: {report.mcap_file} is complete ({report.messages_recovered} messages); "
+                  f"metadata.yaml rewritten ({report.metadata_rewritten})")
         elif not report.repaired:
             print(f"{report.bag_dir}: {report.mcap_file} is complete ({report.messages_recovered} messages); "
                   "nothing to repair")
+        elif report.was_complete:  # --force on a complete file: read to its end, nothing discarded
+            print(f"{report.bag_dir}: rewrote {report.mcap_file}, which was complete "
+                  f"({report.messages_recovered} messages, nothing discarded)")
         else:
             print(f"{report.bag_dir}: recovered {report.messages_recovered} messages "
                   f"(discarded {report.bytes_discarded} bytes of torn tail: {report.tail_error or 'none'})")
