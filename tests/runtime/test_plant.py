@@ -93,3 +93,16 @@ def test_the_windows_limited_fraction_counts_only_the_windows_steps() -> None:
     w = sim.window()
     assert w["steps"] == pytest.approx(0.5 / sim.dt_s, abs=1)
     assert w["limited_fraction"] == pytest.approx(1.0)
+
+
+def test_an_unknown_laser_or_a_wrong_initial_state_is_a_one_line_config_error() -> None:
+    """A node started with them (``wingtunnel node plant_sim``) showed a traceback: they were ValueErrors;
+    the session checks them before any node starts (review)."""
+    from wingtunnel.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"lasers: 'nope' is not a laser of the model \(has: tip\)"):
+        PlantSimulator(Oscillator(), PlantOptions(profile=AirspeedProfile(airspeed_m_s=10.0),
+                                                  lasers=[LaserSpec("nope")]))
+    with pytest.raises(ConfigError, match=r"initial_state: expected 2 values"):
+        PlantSimulator(Oscillator(), PlantOptions(profile=AirspeedProfile(airspeed_m_s=10.0),
+                                                  initial_state=[0.0, 0.0, 0.0]))

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wingtunnel.model.base import AeroelasticModel
+from wingtunnel.errors import ConfigError
 from wingtunnel.sim.actuators import ActuatorBank, ActuatorSpec, model_actuator_specs
 from wingtunnel.sim.gust import GustSource, NoGust
 from wingtunnel.sim.sensors import LaserSensor, LaserSpec
@@ -94,8 +95,8 @@ class PlantSimulator:
         specs = list(o.lasers) if o.lasers is not None else [LaserSpec(n) for n in laser_outputs]
         for s in specs:
             if s.name not in laser_outputs:
-                raise ValueError(
-                    f"laser {s.name!r} is not an output of the model (has: {', '.join(laser_outputs)})"
+                raise ConfigError(
+                    f"lasers: {s.name!r} is not a laser of the model (has: {', '.join(laser_outputs)})"
                 )
         rng = np.random.SeedSequence(o.seed)
         seeds = rng.generate_state(len(specs) + 1)
@@ -115,7 +116,7 @@ class PlantSimulator:
         n, q = ss.n_states, len(ss.outputs)
         self.x = np.zeros(n) if o.initial_state is None else np.array(o.initial_state, dtype=float)
         if self.x.shape != (n,):
-            raise ValueError(f"initial_state: expected {n} values, got {self.x.shape}")
+            raise ConfigError(f"initial_state: expected {n} values (the model's states), got {self.x.shape}")
         self.y = np.zeros(q)
         self._tmp = np.zeros(n)
         self._tmp2 = np.zeros(n)
