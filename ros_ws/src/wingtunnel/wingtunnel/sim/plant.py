@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from wingtunnel.model.base import AeroelasticModel
 from wingtunnel.errors import ConfigError
+from wingtunnel.model.base import AeroelasticModel
 from wingtunnel.sim.actuators import ActuatorBank, ActuatorSpec, model_actuator_specs
 from wingtunnel.sim.gust import GustSource, NoGust
 from wingtunnel.sim.sensors import LaserSensor, LaserSpec
