@@ -32,7 +32,8 @@ controller:
     model: wing-baseline
     initial_airspeed_m_s: 57.0
     gust_rms_rad: 0.0017453292519943296
-    schedule_airspeeds_m_s: [50.0, 52.5, 55.0, 57.5, 60.0, 62.5, 65.0]  # the profile +- 7.5 m/s
+    # the profile +- 7.5 m/s, and down to the speed-down target (nodes.lqg_schedule.extend_down)
+    schedule_airspeeds_m_s: [2.5, 12.0, 21.5, 31.0, 40.5, 50.0, 52.5, 55.0, 57.5, 60.0, 62.5, 65.0]
     phase_offset_s: 0.0001      # ticks just after each period's laser samples arrive
 stopper:
   ros__parameters:
