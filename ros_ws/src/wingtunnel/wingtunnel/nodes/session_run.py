@@ -259,6 +259,11 @@ def run_session(
         schedule = Path(work) / "controller.schedule.npz"
         if params["controller"]["compensator"] == "lqg" and params["controller"]["mode"] != "off":
             params["controller"]["schedule_save_path"] = str(schedule)  # what ran, for the prediction
+            if progress is not None and not params["controller"]["schedule_file"]:
+                # the longest part of the start-up, seconds with nothing else to show (a user's progress)
+                n = len(params["controller"]["schedule_airspeeds_m_s"])
+                print(f"wingtunnel session: the controller designs its LQG schedule ({n} airspeeds, stopper "
+                      "stowed and deployed) before the run starts ...", file=sys.stderr)
         with signals_as_interrupt():  # SIGTERM / SIGHUP stop a session as Ctrl-C does
             if backend == "inproc":
                 out = _run_inproc(cfg, params, sensors, bag, progress, live)
