@@ -276,9 +276,6 @@ class SupervisorStopperNode:
         accepted = any(e.kind == "reset" for e in out.new_events)
         response.success = accepted
         if accepted:
-            # re-arm the speed-down after any accepted reset, a fault-only one included (it left the flag
-            # set: the next deploy did not ask the tunnel to slow down)
-            self._speed_sent = False
             response.message = "reset: armed"
         elif refused is not None:
             response.message = f"reset refused: {refused.detail} ({refused.cause})"
@@ -297,11 +294,14 @@ class SupervisorStopperNode:
             self.deploy_stamp_ns = self._last_stamp_ns
             self.ports.command(now, True)
             self.node.log("warn", f"stopper deploy: {out.cause}")
-        elif not out.deploy and self._deployed:  # an accepted reset: retract, re-arm the speed-down
+        elif not out.deploy and self._deployed:  # an accepted reset: retract
             self._deployed = False
-            self._speed_sent = False
             self.ports.command(now, False)
-        if out.speed_down and not self._speed_sent and out.speed_request_m_s is not None:
+        if not out.speed_down:
+            # the supervisor's speed-down ended (an accepted reset, a fault-only one included: clearing the
+            # flag only on a retract left it set, and the next deploy sent no speed request): re-armed
+            self._speed_sent = False
+        elif not self._speed_sent and out.speed_request_m_s is not None:
             self._speed_sent = True
             self.ports.speed_request(now, out.speed_request_m_s)
         if out.new_events:
