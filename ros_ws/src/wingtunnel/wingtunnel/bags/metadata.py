@@ -34,6 +34,7 @@ from wingtunnel.transport.port import QoS
 __all__ = [
     "METADATA_FILENAME",
     "METADATA_VERSION",
+    "REPAIR_HINT",
     "ROS_DISTRO",
     "BagMetadata",
     "FileInfo",
@@ -46,6 +47,8 @@ __all__ = [
 ]
 
 METADATA_FILENAME = "metadata.yaml"
+REPAIR_HINT = "; `wingtunnel bag repair` rewrites it from the MCAP file"
+"""The end of every error about an unusable metadata.yaml."""
 METADATA_VERSION = 9
 ROS_DISTRO = "jazzy"
 STORAGE_IDENTIFIER = "mcap"
@@ -272,7 +275,7 @@ def read_metadata_map(bag_dir: Path | str) -> dict[str, Any]:
     """
     path = Path(bag_dir) / METADATA_FILENAME
     where = f"bag {str(bag_dir)!r}: {METADATA_FILENAME}"
-    hint = "; `wingtunnel bag repair` rewrites it from the MCAP file"
+    hint = REPAIR_HINT
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
@@ -300,5 +303,4 @@ def load_metadata(bag_dir: Path | str) -> BagMetadata:
     try:
         return BagMetadata.from_yaml_dict(info)
     except ConfigError as exc:
-        raise ConfigError(f"bag {str(bag_dir)!r}: {METADATA_FILENAME}: {exc}; `wingtunnel bag repair` "
-                          f"rewrites it from the MCAP file") from None
+        raise ConfigError(f"bag {str(bag_dir)!r}: {METADATA_FILENAME}: {exc}{REPAIR_HINT}") from None

@@ -17,7 +17,7 @@ from pathlib import Path
 import yaml
 from mcap.records import Channel, Schema
 
-from wingtunnel.bags.metadata import METADATA_FILENAME, load_metadata, qos_from_rosbag2
+from wingtunnel.bags.metadata import METADATA_FILENAME, REPAIR_HINT, load_metadata, qos_from_rosbag2
 from wingtunnel.bags.reader import TolerantScan, iter_records_tolerant, not_mcap_reason
 from wingtunnel.bags.writer import BagWriter, mcap_path_of
 from wingtunnel.errors import ConfigError
@@ -95,7 +95,7 @@ def _metadata_problem(bag: Path) -> str:
     try:
         load_metadata(bag)
     except ConfigError as exc:
-        return str(exc).split("; `wingtunnel bag repair`")[0].removeprefix(f"bag {str(bag)!r}: ")
+        return str(exc).removesuffix(REPAIR_HINT).removeprefix(f"bag {str(bag)!r}: ")
     return ""
 
 
