@@ -86,6 +86,33 @@ def test_steady_flutter_speed_is_eq_2_8() -> None:
     assert abs(u_eq28 - 1.90) / 1.90 < 0.04
 
 
+def _eq_2_8_speed() -> float:
+    # eq. 2.8 by hand with the appendix A values (as in test_steady_flutter_speed_is_eq_2_8)
+    x, R2, mu, wh, CLa, CMa = 0.2, 0.25, 20.0, 0.2, 2 * math.pi, 1.885
+    A = 1 - x * x / R2
+    qs = np.roots([(CLa * x + CMa) ** 2, -2 * (wh ** 2 + 1) * (CLa * x + CMa) + 4 * A * wh ** 2 * CMa,
+                   (wh ** 2 + 1) ** 2 - 4 * A * wh ** 2])
+    q = min(r.real for r in qs if r.real > 0)
+    return math.sqrt(q * mu * math.pi * R2)
+
+
+@pytest.mark.parametrize("n_speeds,max_speed", [(100, 3.5), (200, 3.5), (400, 3.5), (1000, 3.5),
+                                                (400, 2.5), (400, 5.0), (400, 8.0)])
+def test_flutter_analysis_finds_eq_2_8_on_any_sweep_grid(n_speeds: int, max_speed: float) -> None:
+    # the plunge mode sits at omega_h / omega_alpha = 0.2 in the section's time tau = omega_alpha t (0.032
+    # "Hz" of the sweep): a dimensional 0.05 Hz floor on the structural branches dropped it, and the
+    # analysis then followed the pitch branch alone. Past the coalescence the two branches are mirror
+    # images, so which one of them the tracking called "pitch" (the stable or the unstable root) depended
+    # on rounding, i.e. on the grid: 200 or 1000 speeds, or a sweep to 5 or 8, reported divergence.
+    from wingtunnel.cli.flutter import analyse
+
+    out, res, _ = analyse(load_model("typical-section"), max_speed=max_speed, n_speeds=n_speeds)
+    assert out["first_instability"] == "flutter"
+    assert out["flutter_speed_nondim"] == pytest.approx(_eq_2_8_speed(), abs=2e-4)
+    assert out["coalescing_modes"] == [1, 2]
+    assert res.sweep is not None and len(res.sweep.oscillatory_branches()) == 2
+
+
 def test_unsteady_model_structure_and_servo() -> None:
     ss = load_model("typical-section", {"aero": "unsteady"}).state_space(1.71)
     assert ss.n_states == 9

@@ -41,12 +41,15 @@ class EigenSweep:
         mag = np.abs(self.eigenvalues)
         return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1.0), 0.0)
 
-    def oscillatory_branches(self, min_frequency_hz: float = 0.05,
+    def oscillatory_branches(self, min_frequency_hz: float = 1e-6,
                              max_damping_ratio: float = 0.3) -> list[int]:
         """Lightly damped branches with Im > 0 at the first speed, by frequency (modes 1, 2, ...).
 
-        Heavily damped oscillatory roots (e.g. a flap servo with damping ratio 0.7) are not structural modes
-        and are left out of the numbering.
+        Heavily damped oscillatory roots (e.g. a flap servo with damping ratio 0.7, or a real root with a
+        rounding-error imaginary part) are not structural modes and are left out of the numbering. The
+        frequency floor only separates those from real roots: it is in the sweep's own unit of time (for
+        the non-dimensional typical section, tau = omega_alpha t, where the plunge mode sits at
+        omega_h / omega_alpha / 2 pi = 0.032), so a floor of a dimensional size would drop a mode there.
         """
         lam0 = self.eigenvalues[0]
         idx = [j for j in range(lam0.size) if lam0[j].imag > 2 * np.pi * min_frequency_hz
