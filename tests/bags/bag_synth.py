@@ -109,14 +109,15 @@ def make_synthetic(path: Path, n_ms: int = 2000, **writer_options: Any) -> Synth
 def mini_stopper_session(path: Path, *, step_at_ms: int = 1200, duration_ms: int = 2000,
                          stopper: dict[str, Any] | None = None,
                          recorded_extra: dict[str, Any] | None = None,
-                         receive_time: Any = None) -> dict[str, Any]:
+                         receive_time: Any = None, record_parameters: bool = True) -> dict[str, Any]:
     """A small inproc session: a fake plant (1 kHz laser stepping from 0 to 25 mm displacement at
     ``step_at_ms``; range window 0.05..0.15 m) and the real stopper node, recorded by BagRecorder.
 
     Returns the resolved stopper parameters (``recorded_extra`` is added to the recorded copy only, as a
     bag from an older node version would carry keys the node no longer has). ``receive_time(t_ns) -> ns``:
     the recorder's receive (log) time of a message sent at ``t_ns`` (default the same instant), e.g. a
-    recorder that stalled; the send time is recorded as ``publish_time``.
+    recorder that stalled; the send time is recorded as ``publish_time``. ``record_parameters=False``:
+    the bag has no parameters record (as a bag of another recorder).
     """
     from wingtunnel.bags.recorder import BagRecorder
     from wingtunnel.msgs.topics import all_topics, topic_spec
@@ -157,7 +158,8 @@ def mini_stopper_session(path: Path, *, step_at_ms: int = 1200, duration_ms: int
     values = {"sensors": ["tip_le"], "displacement_limit_m": 0.02, "persistence_samples": 5}
     values.update(stopper or {})
     params = node.declare_parameters(stopper_mod.PARAMETERS, values)
-    rec.set_node_parameters("stopper", {**params, **(recorded_extra or {})})
+    if record_parameters:
+        rec.set_node_parameters("stopper", {**params, **(recorded_extra or {})})
     obj = stopper_mod.setup(node, params)
     try:
         backend.spin(until_ns=duration_ms * 1_000_000)

@@ -181,3 +181,26 @@ def test_a_bag_without_any_input_of_the_replayed_node_is_a_one_line_error(tmp_pa
     assert "identical" not in out.stdout and "Traceback" not in out.stderr
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "nothing to replay" in lines[0] and "/wing/laser/tip_le" in lines[0]
+
+
+def test_a_bag_without_the_nodes_parameters_says_the_replay_used_defaults(tmp_path: Path) -> None:
+    """A bag with no parameters record (another recorder's, or a copy that dropped MCAP metadata) replays
+    the node with its defaults. A difference then says nothing about the logic, and the text must say so:
+    it said only ``parameters from defaults`` and then ``identical: NO``."""
+    bag = tmp_path / "no_params"
+    # persistence 10 recorded (deploy at 1.209 s); the node's default is another (the deploy moves)
+    mini_stopper_session(bag, step_at_ms=300, duration_ms=500, stopper={"persistence_samples": 10},
+                         record_parameters=False)
+    out = subprocess.run([sys.executable, "-m", "wingtunnel", "replay", str(bag), "--fast"],
+                         capture_output=True, text=True)
+    assert out.returncode == 1, out.stderr
+    assert "stopper: parameters from defaults" in out.stdout
+    warning = [ln for ln in out.stdout.splitlines() if "warning:" in ln]
+    assert len(warning) == 1 and "no parameters of stopper" in warning[0] and "--param" in warning[0]
+    # with the recorded parameters there is no warning
+    ok = tmp_path / "with_params"
+    mini_stopper_session(ok, step_at_ms=300, duration_ms=500, stopper={"persistence_samples": 10})
+    out = subprocess.run([sys.executable, "-m", "wingtunnel", "replay", str(ok), "--fast"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "warning:" not in out.stdout and "identical: yes" in out.stdout

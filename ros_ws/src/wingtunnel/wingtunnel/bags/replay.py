@@ -254,6 +254,11 @@ def format_result(res: ReplayResult) -> str:
              f"{res.duration_s:.3f} s of bag time"]
     for n, src in res.parameters.items():
         lines.append(f"  {n}: parameters from {src}")
+    guessed = [n for n, src in res.parameters.items() if src.startswith("defaults")]
+    if guessed:  # e.g. a bag of another recorder (ros2 bag record): a difference may be the parameters
+        lines.append(f"  warning: the bag records no parameters of {', '.join(guessed)}; replayed with the "
+                     "node's defaults, so a difference below may come from the parameters, not the logic "
+                     "(give them with --param NODE.KEY=VALUE)")
     lines.append("  inputs: " + ", ".join(f"{t} ({c})" for t, c in sorted(res.inputs.items())))
     lines.append(f"recorded events ({len(res.recorded_events)}):")
     lines += [f"  {e.line()}" for e in res.recorded_events] or ["  (none)"]
