@@ -103,3 +103,56 @@ def test_no_flutter_from_real_roots_after_divergence() -> None:
                            max_speed_m_s=150.0, keep_sweep=False)
     assert r.first_instability == "divergence"
     assert r.flutter_frequency_hz is None or r.flutter_frequency_hz > 5.0
+
+
+@pytest.mark.parametrize("n_speeds,max_speed", [(3, 90.0), (5, 100.0), (10, 100.0), (400, 100.0)])
+def test_a_grid_whose_first_speed_is_past_both_instabilities_still_finds_them(n_speeds: int,
+                                                                             max_speed: float) -> None:
+    # closed form: divergence at sqrt(k_div) = 10, flutter at c0/k = 20. A grid starting at 30 or 20 took its
+    # (unstable) first row as the reference for det(A)'s sign and lost the divergence
+    r = find_instabilities(Toy(k_div=100.0), max_speed_m_s=max_speed, n_speeds=n_speeds)  # type: ignore[arg-type]
+    assert r.first_instability == "divergence"
+    assert r.divergence_speed_m_s == pytest.approx(10.0, abs=0.011)
+    assert r.flutter_speed_m_s == pytest.approx(20.0, abs=0.011)
+
+
+def test_plate_divergence_on_coarse_and_long_grids_is_the_static_one() -> None:
+    from wingtunnel.model.registry import load_model
+
+    plate = load_model("plate-3x12")
+    static = plate.divergence_speed_m_s()  # det(K - q A0) = 0, no sweep
+    for n, vmax in ((10, 150.0), (12, 150.0), (400, 5000.0)):
+        r = find_instabilities(plate, max_speed_m_s=vmax, n_speeds=n, keep_sweep=False)
+        assert r.first_instability == "divergence", (n, vmax)
+        assert r.divergence_speed_m_s == pytest.approx(static, abs=0.011), (n, vmax)
+
+
+def test_coarse_long_grid_flutter_matches_pk_with_the_same_one_pole() -> None:
+    # 10 speeds to 1000 m/s bracket the wing's flutter by 50 and 100 m/s, where mode 1's frequency leaves the
+    # bisection's window on the way (it found 68.6 m/s for 54.2); the p-k with the state space's own one-pole
+    # C(k) is the independent number (test_registry checks it on the default grid; the rectangular wing of
+    # ch. 5, whose strips share one lag)
+    from wingtunnel.model.registry import load_model
+    from wingtunnel.model.theodorsen import ONE_POLE_WING, exact_pk, one_pole
+
+    wing = load_model("wing-ch5")
+    r = find_instabilities(wing, max_speed_m_s=1000.0, n_speeds=10, keep_sweep=False)
+    pk = exact_pk(wing, max_speed=120.0, theodorsen_fn=lambda k: one_pole(k, *ONE_POLE_WING))
+    assert pk is not None and pk.flutter_speed is not None
+    assert r.first_instability == "flutter"
+    assert r.flutter_speed_m_s == pytest.approx(pk.flutter_speed, abs=0.05)
+
+
+def test_pk_sweep_whose_first_speed_is_past_flutter_still_finds_it() -> None:
+    # 40 speeds to 3000 m/s start at 75 m/s, above the exact-Theodorsen flutter (55.6 m/s): it was not seen,
+    # and a later crossing (170 m/s, 29 Hz) was reported. Likewise the plate to 1500 m/s (84.6 for 32.0)
+    from wingtunnel.model.registry import load_model
+    from wingtunnel.model.theodorsen import exact_pk
+
+    for name, vmax in (("wing-baseline", 3000.0), ("plate-3x12", 1500.0)):
+        model = load_model(name)
+        ref, far = exact_pk(model, max_speed=150.0), exact_pk(model, max_speed=vmax)
+        assert ref is not None and far is not None and ref.flutter_speed is not None
+        assert not ref.unstable_at_first_speed and not far.unstable_at_first_speed
+        assert far.flutter_speed == pytest.approx(ref.flutter_speed, abs=0.02), name
+        assert far.flutter_frequency == pytest.approx(ref.flutter_frequency, rel=1e-3), name

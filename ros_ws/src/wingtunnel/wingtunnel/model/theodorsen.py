@@ -182,6 +182,9 @@ class PkResult:
         Index of the branch that goes unstable.
     divergence_speed
         Static divergence speed (exact, ``k = 0``) or ``None`` if beyond the range.
+    unstable_at_first_speed
+        A branch is already unstable at the sweep's first speed: its crossing lies below the sweep and is not
+        ``flutter_speed`` (:func:`exact_pk` then sweeps from lower speeds).
     """
 
     speeds: FloatArray
@@ -190,6 +193,7 @@ class PkResult:
     flutter_frequency: float | None = None
     flutter_mode: int | None = None
     divergence_speed: float | None = None
+    unstable_at_first_speed: bool = False
 
     @property
     def damping(self) -> FloatArray:
@@ -291,6 +295,7 @@ def pk_flutter(M: ArrayLike, K: ArrayLike, aero: AeroMatrixFn, *, density: float
     res.divergence_speed = divergence_speed(Km, aero, density, float(U_all[-1]))
     osc = poles.imag > 1e-6 * max(1.0, float(np.max(np.abs(poles.imag))))
     unstable = (poles.real > 0) & osc
+    res.unstable_at_first_speed = bool(unstable[0].any())
     for i in range(1, U_all.size):
         js = [j for j in range(n) if unstable[i, j] and not unstable[i - 1, j]]
         if not js:
@@ -350,4 +355,12 @@ def exact_pk(model: object, *, max_speed: float, n_speeds: int = 40,
     M, K, A, rho, b_ref = prob
     speeds = np.linspace(max_speed / n_speeds, max_speed, n_speeds)
     tol = 1e-4 if getattr(model, "speed_unit", "m/s") == "nondim" else 0.01
-    return pk_flutter(M, K, A, density=rho, speeds=speeds, b_ref=b_ref, refine_tol=tol, tol=1e-8)
+    res = pk_flutter(M, K, A, density=rho, speeds=speeds, b_ref=b_ref, refine_tol=tol, tol=1e-8)
+    for _ in range(10):
+        # a first speed past a crossing (a long sweep: 40 speeds to 3000 m/s start at 75 m/s, above the
+        # wing's 55.6) hid it, and a later crossing was reported: sweep from lower speeds until it is seen
+        if not res.unstable_at_first_speed:
+            break
+        speeds = np.concatenate([np.geomspace(speeds[0] / 8, speeds[0], 4)[:-1], speeds])
+        res = pk_flutter(M, K, A, density=rho, speeds=speeds, b_ref=b_ref, refine_tol=tol, tol=1e-8)
+    return res

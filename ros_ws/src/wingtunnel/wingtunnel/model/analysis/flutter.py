@@ -79,10 +79,50 @@ def _bisect(model: AeroelasticModel, lo: float, hi: float, which: int, s: float 
     return hi, (g[1] if which == 0 else imag)
 
 
+def _stable_start(model: AeroelasticModel, speeds: FloatArray, s: float | None, rho: float | None
+                  ) -> FloatArray:
+    """``speeds``, preceded by lower speeds (halving) down to a stable one when its first speed is unstable.
+
+    The first row is the sweep's reference: the sign of det(A) that a divergence flips, and the structural
+    branches (lightly damped, oscillatory). A grid whose first speed is already past an instability (a
+    coarse grid, or a long one: 10 speeds to 1000 m/s start at 100 m/s) took that unstable row as its
+    reference and so could not see the first instability; it reported a later one. A model unstable at every
+    speed keeps its grid.
+    """
+    u = float(speeds[0])
+    lower: list[float] = []
+    for _ in range(60):
+        lam = _eigs(model, u, s, rho)
+        if float(np.max(lam.real - 1e-9 * (1.0 + np.abs(lam)))) <= 0.0:
+            return np.concatenate([lower[::-1], speeds]) if lower else speeds
+        u *= 0.5
+        lower.append(u)
+    return speeds
+
+
+def _first_flutter_crossing(lam: NDArray[np.complex128], branches: list[int]) -> tuple[int, int] | None:
+    """(row, branch) of the first structural branch (oscillatory since the lowest speed) to cross Re = 0.
+
+    Complex pairs formed later from real roots (after divergence) are not flutter.
+    """
+    best: tuple[int, int] | None = None
+    for j in branches:
+        im = lam[:, j].imag
+        re = lam[:, j].real - 1e-9 * (1.0 + np.abs(lam[:, j]))
+        alive = np.cumprod(im > 0.05 * im[0]).astype(bool)
+        ks = np.flatnonzero(alive & (re > 0))
+        if ks.size and (best is None or ks[0] < best[0]):
+            best = (int(ks[0]), j)
+    return best
+
+
 def find_instabilities(model: AeroelasticModel, *, max_speed_m_s: float = 150.0, n_speeds: int = 400,
                        stopper_position: float | None = None, air_density_kg_m3: float | None = None,
                        tol_m_s: float = 0.01, keep_sweep: bool = True) -> FlutterResult:
     """Sweep ``n_speeds`` speeds in (0, max], then bisect the first flutter and divergence crossings.
+
+    When the grid's first speed is already unstable, lower speeds are swept first, halving down to a stable
+    one (:func:`_stable_start`), so that the first instability is found whatever the grid.
 
     Flutter: an oscillatory eigenvalue crosses into the right half plane; divergence: a real one passes
     through zero (det(A) changes sign). Speeds are refined by bisection to ``tol_m_s``.
@@ -92,25 +132,30 @@ def find_instabilities(model: AeroelasticModel, *, max_speed_m_s: float = 150.0,
     the 1-based in-vacuo modes (ordered by frequency at the lowest speed) of the branch that goes unstable
     and of the branch closest to it in frequency at flutter.
     """
-    speeds = np.linspace(max_speed_m_s / n_speeds, max_speed_m_s, n_speeds)
-    sw = eigen_sweep(model, speeds, stopper_position=stopper_position, air_density_kg_m3=air_density_kg_m3)
+    speeds = _stable_start(model, np.linspace(max_speed_m_s / n_speeds, max_speed_m_s, n_speeds),
+                           stopper_position, air_density_kg_m3)
+    while True:
+        sw = eigen_sweep(model, speeds, stopper_position=stopper_position,
+                         air_density_kg_m3=air_density_kg_m3)
+        branches = sw.oscillatory_branches()
+        lam = sw.eigenvalues
+        best = _first_flutter_crossing(lam, branches)
+        # the bisection below follows the branch by its frequency, between two rows of the sweep: over a
+        # bracket wider than 1 % of its speed the frequency can leave the rows' window in between (seen: 10
+        # speeds to 1000 m/s bracketed the wing's flutter by 50 and 100 m/s, where mode 1 is at 5.9 and 4.4
+        # Hz, and at 6.6 Hz on the way: the bisection found 75.8 m/s instead of 53.49). Such a bracket is
+        # swept finer first, and the branches tracked again
+        if best is None or best[0] == 0:
+            break
+        lo_u, hi_u = float(speeds[best[0] - 1]), float(speeds[best[0]])
+        if hi_u - lo_u <= 0.01 * hi_u:
+            break
+        speeds = np.concatenate([speeds[:best[0]], np.linspace(lo_u, hi_u, 22)[1:-1], speeds[best[0]:]])
     first_row = sw.eigenvalues[0]
     real0 = np.abs(first_row.imag) <= _REAL_TOL * (1.0 + np.abs(first_row.real))
     sign0 = float(np.prod(np.sign(first_row[real0].real))) if np.any(real0) else 1.0
-    branches = sw.oscillatory_branches()
-    lam = sw.eigenvalues
     vf = vd = ff = None
     unstable = coal = None
-    # Flutter: the first structural branch (oscillatory since the lowest speed) to cross Re = 0. Complex
-    # pairs formed later from real roots (after divergence) are not flutter.
-    best: tuple[int, int] | None = None
-    for j in branches:
-        im = lam[:, j].imag
-        re = lam[:, j].real - 1e-9 * (1.0 + np.abs(lam[:, j]))
-        alive = np.cumprod(im > 0.05 * im[0]).astype(bool)
-        ks = np.flatnonzero(alive & (re > 0))
-        if ks.size and (best is None or ks[0] < best[0]):
-            best = (int(ks[0]), j)
     if best is not None:
         k, j = best
         lo = 0.0 if k == 0 else float(speeds[k - 1])
