@@ -73,3 +73,28 @@ def test_expensive_control_changes_nothing(plant) -> None:
     d = design_lqg(plant, 6.0, DesignParameters(actuators=("piezo_inboard",), rho=1e6))
     g = gust_response(plant, d, 6.0)
     assert abs(g.reduction_db) < 0.05 and g.within_limits
+
+
+def test_open_loop_flutter_of_a_long_search_is_not_its_first_grid_speed() -> None:
+    # 60 speeds to 4000 m/s start at 66.7 m/s, above the wing's flutter: that first unstable grid speed was
+    # returned as the flutter speed (66.667, and design's "+1.55 %" instead of +26.6 %). The eigen sweep of
+    # `wingtunnel flutter` (model.analysis, its own grid and bisection) is the comparison
+    from wingtunnel.model.analysis import find_instabilities
+    from wingtunnel.model.registry import load_model
+
+    wing = load_model("wing-baseline")
+    ref = find_instabilities(wing, max_speed_m_s=150.0, keep_sweep=False).flutter_speed_m_s
+    assert ref is not None
+    for vmax in (150.0, 4000.0):
+        assert open_loop_flutter_speed(wing, max_airspeed=vmax) == pytest.approx(ref, abs=0.02), vmax
+
+
+def test_typical_section_flutter_search_bisects_to_its_own_unit() -> None:
+    # a 0.01 tolerance is 0.5 % of U_alpha = 2.19: design reported 2.19361 where `flutter` says 2.1911
+    from wingtunnel.model.analysis import find_instabilities
+    from wingtunnel.model.registry import load_model
+
+    m = load_model("typical-section", {"aero": "unsteady"})
+    ref = find_instabilities(m, max_speed_m_s=3.5, tol_m_s=1e-5, keep_sweep=False).flutter_speed_m_s
+    assert ref is not None
+    assert open_loop_flutter_speed(m, max_airspeed=5.13) == pytest.approx(ref, abs=2e-4)

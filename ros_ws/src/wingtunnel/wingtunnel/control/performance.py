@@ -49,10 +49,24 @@ def _bisect(stable: Callable[[float], bool], good: float, bad: float, tol: float
     return 0.5 * (good + bad)
 
 
+def _speed_tol(model: AeroelasticModel, tol: float | None) -> float:
+    """Bisection tolerance: ``tol``, else 0.01 m/s, or 1e-4 on the typical section's U/(b omega_alpha)
+    (as ``wingtunnel flutter``; 0.01 there is 0.5 % of its flutter speed)."""
+    if tol is not None:
+        return tol
+    return 1e-4 if getattr(model, "speed_unit", "m/s") == "nondim" else 0.01
+
+
 def open_loop_flutter_speed(model: AeroelasticModel, *, stopper_position: float = 0.0,
                             max_airspeed: float, min_airspeed: float | None = None, n_grid: int = 60,
-                            tol: float = 0.01) -> float | None:
-    """Lowest airspeed in ``[min_airspeed, max_airspeed]`` with an unstable open loop (``None``: none)."""
+                            tol: float | None = None) -> float | None:
+    """Lowest airspeed in ``[min_airspeed, max_airspeed]`` with an unstable open loop (``None``: none).
+
+    Without ``min_airspeed``, a first grid speed that is already unstable (a long search: 60 speeds to
+    4000 m/s start at 67 m/s) is not the answer: speeds halving from it down to a stable one bracket the
+    crossing, which is then bisected.
+    """
+    tol = _speed_tol(model, tol)
     lo = max_airspeed / n_grid if min_airspeed is None else min_airspeed
 
     def stable(u: float) -> bool:
@@ -64,6 +78,12 @@ def open_loop_flutter_speed(model: AeroelasticModel, *, stopper_position: float 
     prev = None
     for u in grid:
         if not stable(float(u)):
+            if prev is None and min_airspeed is None:
+                bad = float(u)
+                for _ in range(60):
+                    if stable(0.5 * bad):
+                        return _bisect(stable, 0.5 * bad, bad, tol)
+                    bad *= 0.5
             if prev is None:
                 return float(u)
             return _bisect(stable, prev, float(u), tol)
@@ -92,8 +112,9 @@ class StabilityInterval:
 
 def closed_loop_flutter(model: AeroelasticModel, design: LQGDesign, *, max_airspeed: float,
                         min_airspeed: float | None = None, n_grid: int = 40,
-                        tol: float = 0.01) -> StabilityInterval:
+                        tol: float | None = None) -> StabilityInterval:
     """Stable airspeed interval around the design airspeed for the fixed design (see module docstring)."""
+    tol = _speed_tol(model, tol)
     ud = design.airspeed_m_s
     sp = design.stopper_position
 
@@ -200,7 +221,7 @@ def gust_response(model: AeroelasticModel | NamedStateSpace, design: LQGDesign, 
 
 
 def design_figures(model: AeroelasticModel, design: LQGDesign, *, gust_airspeed_m_s: float | None = None,
-                   max_airspeed_m_s: float | None = None, tol: float = 0.01) -> dict[str, object]:
+                   max_airspeed_m_s: float | None = None, tol: float | None = None) -> dict[str, object]:
     """The user-facing figures of one fixed design as a JSON-able dict (used by ``wingtunnel design``).
 
     ``gust_airspeed_m_s`` defaults to the design airspeed when it is below the open-loop flutter speed,
