@@ -93,3 +93,39 @@ def test_a_moved_model_file_gives_a_report_without_prediction_and_the_reason(tmp
     fig = build_figure(load_session(bag), model_marks=True)
     ax = next(a for a in fig.axes if a.get_title().startswith("Tip response PSD"))
     assert any("could not be loaded" in t.get_text() for t in ax.texts)
+
+
+def test_report_rms_is_the_session_summarys_over_its_statistics_window(session) -> None:
+    """The report's laser RMS was the whole bag's (start-up included), about 1 dB from the session summary's
+    for the same bag, and neither said which. It is now over the session's statistics window: the
+    summary's measured RMS, and an independent reader's RMS over the stamps from the plant's start plus
+    ``statistics_start_s``."""
+    from rosbags.highlevel import AnyReader
+
+    from wingtunnel.report.summary import session_summary
+
+    bag, summary = session
+    out = session_summary(load_session(bag))
+    assert out["rms_window"].startswith("from 5.00 s of simulated time")
+    sup = summary["suppression"]["laser_rms_m"]
+    start = None
+    sums: dict[str, list[float]] = {}
+    with AnyReader([bag]) as reader:
+        for c, _, raw in reader.messages([c for c in reader.connections if c.topic == "/diagnostics"]):
+            for st in reader.deserialize(raw, c.msgtype).status:
+                kv = {k.key: k.value for k in st.values}
+                if st.hardware_id == "plant_sim" and kv.get("sim_start_ns", "None") != "None":
+                    start = int(kv["sim_start_ns"]) + 5_000_000_000
+            if start is not None:
+                break
+        assert start is not None
+        lasers = [c for c in reader.connections if c.topic.startswith("/wing/laser/")]
+        for c, _, raw in reader.messages(lasers):
+            m = reader.deserialize(raw, c.msgtype)
+            if m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec >= start:
+                d = m.range - 0.5 * (m.min_range + m.max_range)
+                sums.setdefault(c.topic.rsplit("/", 1)[1], []).append(d)
+    for s in ("tip_le", "tip_te"):
+        ind = math.sqrt(float(np.mean(np.square(sums[s]))))
+        assert out[f"rms_displacement_{s}_m"] == pytest.approx(ind, rel=1e-9)
+        assert out[f"rms_displacement_{s}_m"] == pytest.approx(sup[s]["measured"], rel=1e-5)

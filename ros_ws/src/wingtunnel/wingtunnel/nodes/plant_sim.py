@@ -577,6 +577,8 @@ class PlantSimNode:
         out.update(
             {
                 "sim_time_s": s.time_s,
+                # the stamp of simulated time 0: a reader of the bag finds the statistics window with it
+                "sim_start_ns": self.t_start_ns,
                 "airspeed_m_s": s.airspeed_m_s,
                 "stopper_position": s.stopper_position,
                 "stopper_command_s": self.stopper_command_s,

@@ -98,6 +98,12 @@ class SessionData:
     laser_displacement_m
         Per sensor: ``range - (min_range + max_range) / 2`` (the displacement convention of the sensors
         and the safety supervisor); out-of-range readings (+/-inf) become NaN.
+    laser_stamp_ns
+        Per sensor: the header stamp of each sample (its instant), as ``laser_displacement_m``.
+    statistics_start_ns
+        Stamp from which the session's statistics (its suppression block) run: plant_sim's
+        ``sim_start_ns`` (on its ``/diagnostics``) plus its ``statistics_start_s``; ``None`` when the bag
+        does not say (then the report's RMS and PSD are over the whole bag, and say so).
     laser_sample_rate_hz
         Per sensor: the rate it was sampled at, from its header stamps (1 / the median step between distinct
         stamps). The PSD and the spectrogram use it: log times come in bursts when the plant or the recorder
@@ -132,6 +138,8 @@ class SessionData:
     speed_request_m_s: Series = field(default_factory=Series)
     laser_displacement_m: dict[str, Series] = field(default_factory=dict)
     laser_sample_rate_hz: dict[str, float] = field(default_factory=dict)
+    laser_stamp_ns: dict[str, NDArray[np.int64]] = field(default_factory=dict)
+    statistics_start_ns: int | None = None
     commands: dict[str, Series] = field(default_factory=dict)
     actuators: dict[str, Series] = field(default_factory=dict)
     command_latency_s: Series = field(default_factory=Series)
@@ -147,6 +155,21 @@ class SessionData:
     piezo_limit_v: float = DEFAULT_PIEZO_LIMIT_V
     flap_limit_rad: float = DEFAULT_FLAP_LIMIT_RAD
     limits_source: str = "defaults"
+
+    def in_statistics_window(self, sensor: str) -> NDArray[np.bool_] | None:
+        """Which samples of ``sensor`` lie in the session's statistics window (``None``: not known)."""
+        stamps = self.laser_stamp_ns.get(sensor)
+        if self.statistics_start_ns is None or stamps is None:
+            return None
+        return np.asarray(stamps >= self.statistics_start_ns)
+
+    def statistics_window_label(self) -> str:
+        """What the report's laser RMS and PSD are computed over."""
+        if self.statistics_start_ns is None:
+            return "whole bag (it does not record the plant's start): start-up included"
+        settle = self.node_parameters.get("plant_sim", {}).get("statistics_start_s", math.nan)
+        return (f"from {float(settle):.2f} s of simulated time to the end (plant_sim.statistics_start_s), "
+                "as the session summary")
 
     @property
     def sensors(self) -> list[str]:
@@ -170,6 +193,13 @@ def _stamp_rate_hz(stamps_ns: list[int]) -> float:
 def _stamp_ns(msg: Any) -> int:
     st = msg.header.stamp
     return int(st.sec) * 1_000_000_000 + int(st.nanosec)
+
+
+def _int_or_none(text: str | None) -> int | None:
+    try:
+        return int(text) if text is not None else None
+    except ValueError:  # "None": the plant had not started
+        return None
 
 
 def _json_or_text(text: str) -> Any:
@@ -297,6 +327,7 @@ def load_session(bag: Path | str, *, resolve_model: bool = True) -> SessionData:
     safety_last: tuple[str, str] | None = None
     cause_at_deploy = ("", "")
     first_cause: tuple[str, str] | None = None
+    sim_start_ns: int | None = None
     try:
         for m in reader.messages(wanted):
             t = (m.log_time_ns - start_ns) * 1e-9
@@ -342,6 +373,8 @@ def load_session(bag: Path | str, *, resolve_model: bool = True) -> SessionData:
             elif topic == "/diagnostics":
                 for st in msg.status:
                     kv = {k.key: k.value for k in st.values}
+                    if sim_start_ns is None and st.hardware_id == "plant_sim":
+                        sim_start_ns = _int_or_none(kv.get("sim_start_ns"))
                     if not any(k in kv for k in LOOP_KEYS):
                         continue
                     ts, vals = loops.setdefault(_loop_key(st.name, st.hardware_id), ([], {}))
@@ -362,6 +395,10 @@ def load_session(bag: Path | str, *, resolve_model: bool = True) -> SessionData:
     data.speed_request_m_s = request.series()
     data.laser_displacement_m = {s: a.series() for s, a in lasers.items()}
     data.laser_sample_rate_hz = {s: _stamp_rate_hz(st) for s, st in laser_stamps.items()}
+    data.laser_stamp_ns = {s: np.asarray(st, dtype=np.int64) for s, st in laser_stamps.items()}
+    settle = params.get("plant_sim", {}).get("statistics_start_s")
+    if sim_start_ns is not None and isinstance(settle, (int, float)) and 0 <= settle < math.inf:
+        data.statistics_start_ns = sim_start_ns + round(settle * 1e9)
     order = {n: i for i, n in enumerate(COMMAND_NAMES)}
     data.commands = {n: commands[n].series() for n in sorted(commands, key=lambda n: order.get(n, 99))}
     data.actuators = {n: actuators[n].series() for n in sorted(actuators, key=lambda n: order.get(n, 99))}

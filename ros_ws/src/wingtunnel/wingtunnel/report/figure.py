@@ -94,13 +94,18 @@ def _psd_window(data: SessionData, sensor: str) -> tuple[np.ndarray, np.ndarray,
     s = data.laser_displacement_m[sensor]
     t, y = s.t_s, s.values
     ok = np.isfinite(y)
-    t, y = t[ok], y[ok]
     label = "whole session"
+    win = data.in_statistics_window(sensor)
+    if win is not None and int((ok & win).sum()) >= MIN_PSD_SAMPLES:
+        # the session's statistics window, as its summary and the predicted (steady-state) PSD
+        ok = ok & win
+        label = f"from {float(t[int(np.argmax(win))]):.2f} s"
+    t, y = t[ok], y[ok]
     if data.deploy is not None:
         before = t < data.deploy.t_s
         if int(before.sum()) >= MIN_PSD_SAMPLES:
             t, y = t[before], y[before]
-            label = f"stowed, 0-{data.deploy.t_s:.2f} s"
+            label = f"stowed, {float(t[0]):.2f}-{data.deploy.t_s:.2f} s"
     return t, y, label
 
 

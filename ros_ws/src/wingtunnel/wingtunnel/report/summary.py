@@ -33,7 +33,11 @@ def _loop_max(data: SessionData, key: str) -> float | None:
 
 
 def session_summary(data: SessionData) -> dict[str, Any]:
-    """Flat JSON-ready summary: duration, airspeed range, peak/RMS displacement, saturation, deploy, loops."""
+    """Flat JSON-ready summary: duration, airspeed range, peak/RMS displacement, saturation, deploy, loops.
+
+    The laser RMS is over the session's statistics window (``rms_window`` says which), so that it is the
+    session summary's measured laser RMS; the peaks are the whole bag's.
+    """
     out: dict[str, Any] = {
         "bag": str(data.bag),
         "duration_s": data.duration_s,
@@ -44,10 +48,12 @@ def session_summary(data: SessionData) -> dict[str, Any]:
     out["airspeed_min_m_s"] = float(a.min()) if a.size else None
     out["airspeed_max_m_s"] = float(a.max()) if a.size else None
     out["airspeed_final_m_s"] = float(a[-1]) if a.size else None
+    out["rms_window"] = data.statistics_window_label()
     for s in data.sensors:
         disp = data.laser_displacement_m[s].values
-        out[f"max_abs_displacement_{s}_m"] = _finite_max_abs(disp)
-        out[f"rms_displacement_{s}_m"] = _rms(disp)
+        out[f"max_abs_displacement_{s}_m"] = _finite_max_abs(disp)  # the whole bag's
+        win = data.in_statistics_window(s)
+        out[f"rms_displacement_{s}_m"] = _rms(disp if win is None else disp[win])
     for name, ser in data.commands.items():
         lim = data.flap_limit_rad if name == "flap" else data.piezo_limit_v
         unit = "rad" if name == "flap" else "v"
