@@ -209,7 +209,7 @@ def test_stopper_deployed_is_taken_for_a_wing_with_a_stopper() -> None:
         ("--max-airspeed-m-s", "1.71", "--max-airspeed-m-s 1.71: expected a limit above the design airspeed"),
         ("--max-airspeed-m-s", "-1", "--max-airspeed-m-s: expected a number > 0, got -1"),
         ("--gust-airspeed-m-s", "-5", "--gust-airspeed-m-s: expected a number > 0, got -5"),
-        ("--gust-rms-deg", "-1", "--gust-rms-deg: expected a number >= 0"),
+        ("--gust-rms-deg", "-1", "--gust-rms-deg: expected a number > 0 and <= 28.6, got -1"),
         ("--rate-hz", "nan", "--rate-hz: expected a number >= 100 and <= 2000, got nan"),
         ("--sensor-noise", "-1", "--sensor-noise: expected a number > 0, got -1"),
         ("--model-error", "inf", "--model-error: expected a number >= 0, got inf"),
@@ -223,6 +223,18 @@ def test_design_errors_name_the_option_and_the_value_typed(capsys, option, value
     assert main([*TS_DESIGN, option, value]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err
+
+
+@pytest.mark.parametrize("design", [TS_DESIGN, ["design", "wing-baseline", "--airspeed-m-s", "48",
+                                                 "--actuators", "flap", "--rho", "1e-2"]])
+def test_design_refuses_a_zero_gust_whose_rms_reduction_has_no_open_loop_rms(capsys, design) -> None:
+    """--gust-rms-deg 0 was accepted (>= 0) and ended in a traceback, 'ValueError: math domain error', from
+    20 log10(rms_ol / rms_cl) with rms_ol = 0 (review)."""
+    assert main([*design, "--gust-rms-deg", "0", "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.count("\n") == 1 and "Traceback" not in cap.err
+    assert ("error: --gust-rms-deg: expected a number > 0 and <= 28.6, got 0.0 (the gust response, its RMS "
+            "reduction, needs a gust)") in cap.err
 
 
 def test_design_max_airspeed_above_the_design_airspeed_bounds_the_search(capsys) -> None:

@@ -61,7 +61,12 @@ def run(args: argparse.Namespace) -> int:
     number("--rate-hz", args.rate_hz, ge=100, le=2000)
     number("--gust-airspeed-m-s", args.gust_airspeed_m_s, gt=0)
     number("--max-airspeed-m-s", args.max_airspeed_m_s, gt=0)
-    number("--gust-rms-deg", args.gust_rms_deg, ge=0, le=round(math.degrees(0.5), 1))  # session: <= 0.5 rad
+    try:  # a session's rms_rad <= 0.5; > 0: the figures' gust RMS reduction is a ratio to the open-loop RMS
+        number("--gust-rms-deg", args.gust_rms_deg, gt=0, le=round(math.degrees(0.5), 1))
+    except ConfigError as exc:
+        if args.gust_rms_deg is not None and args.gust_rms_deg == 0:
+            raise ConfigError(f"{exc} (the gust response, its RMS reduction, needs a gust)") from None
+        raise
     number("--sensor-noise", args.sensor_noise, gt=0)
     number("--model-error", args.model_error, ge=0)
     u_fig = speeds[len(speeds) // 2]  # the figures' design point (a schedule's middle airspeed)
