@@ -261,3 +261,24 @@ def test_cost_curves_help_says_what_the_default_airspeed_is(capsys) -> None:
     text = " ".join(capsys.readouterr().out.split())
     assert "design point 1" not in text and "0.99 x the open-loop flutter speed" in text
     assert "--sensors S[,S...] LQG sensors, with --lqg-noise-percent" in text
+
+
+@pytest.mark.parametrize("config", ["wing-baseline", "typical-section"])
+def test_cost_curves_refuses_zero_airspeed_as_design_does(tmp_path, capsys, config) -> None:
+    """cost-curves --airspeed-m-s 0 was accepted (>= 0): every cost null, exit 0 and no reason (the typical
+    section: '1 cost curve' and an empty plot) (review). design_lqg's rule and words, one line."""
+    from wingtunnel.control.design import DesignParameters, design_lqg
+    from wingtunnel.errors import DesignError
+    from wingtunnel.model.registry import load_model
+
+    png = tmp_path / "c.png"
+    assert main(["cost-curves", config, "--airspeed-m-s", "0", "--points-per-decade", "1", "--plot", str(png),
+                 "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.count("\n") == 1 and not png.exists()
+    with pytest.raises(DesignError) as design:  # what design refuses U = 0 with
+        design_lqg(load_model(config), 0.0, DesignParameters(actuators=()))
+    reason = str(design.value).removeprefix("airspeed")
+    assert "not stabilisable" in reason
+    assert f"wingtunnel cost-curves: error: --airspeed-m-s{reason}\n" == cap.err
+

@@ -43,14 +43,20 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from wingtunnel.control.cost import cost_curves
+    from wingtunnel.control.design import check_airspeed
     from wingtunnel.control.performance import open_loop_flutter_speed
     from wingtunnel.control.plots import plot_cost_curves
-    from wingtunnel.errors import ConfigError
+    from wingtunnel.errors import ConfigError, DesignError
     from wingtunnel.model.registry import load_model
 
     output_file(args.plot, "--plot")
     number("--points-per-decade", args.points_per_decade, int, ge=1, le=100)
-    number("--airspeed-m-s", args.airspeed_m_s, ge=0)
+    number("--airspeed-m-s", args.airspeed_m_s)  # finite
+    if args.airspeed_m_s is not None:
+        try:
+            check_airspeed(args.airspeed_m_s, "--airspeed-m-s")  # the design's rule: U > 0
+        except DesignError as exc:
+            raise ConfigError(str(exc)) from None
     number("--lqg-noise-percent", args.lqg_noise_percent, gt=0)
     if args.sensors is not None and args.lqg_noise_percent is None:
         raise ConfigError(f"--sensors {args.sensors}: applies with --lqg-noise-percent only (the LQR curves "

@@ -56,8 +56,8 @@ from wingtunnel.errors import DesignError
 from wingtunnel.model.base import AeroelasticModel
 from wingtunnel.model.statespace import NamedStateSpace
 
-__all__ = ["MAX_SENSORS", "DesignParameters", "LQGDesign", "closed_loop_matrix", "design_lqg",
-           "design_lqr_continuous", "measurement_noise_rms", "with_rho"]
+__all__ = ["MAX_SENSORS", "DesignParameters", "LQGDesign", "check_airspeed", "closed_loop_matrix",
+           "design_lqg", "design_lqr_continuous", "measurement_noise_rms", "with_rho"]
 
 FloatArray = NDArray[np.float64]
 
@@ -254,6 +254,14 @@ def design_lqr_continuous(ss: NamedStateSpace, actuators: Sequence[str], rho: fl
     return lqr(ss.A, B, Q, input_weight(um, rho) + Rz, N).K
 
 
+def check_airspeed(airspeed_m_s: float, what: str = "airspeed") -> float:
+    """``airspeed_m_s`` if it is a number > 0 (a design airspeed), else a DesignError naming ``what``."""
+    if not (math.isfinite(airspeed_m_s) and airspeed_m_s > 0):
+        raise DesignError(f"{what}: expected a number > 0, got {airspeed_m_s!r} (at zero airspeed the "
+                          "aerodynamic lag states are not stabilisable)")
+    return float(airspeed_m_s)
+
+
 def design_lqg(model: AeroelasticModel | NamedStateSpace, airspeed_m_s: float, params: DesignParameters, *,
                stopper_position: float = 0.0) -> LQGDesign:
     """Discrete LQG design at one airspeed (see module docstring).
@@ -265,9 +273,7 @@ def design_lqg(model: AeroelasticModel | NamedStateSpace, airspeed_m_s: float, p
     """
     rate = check_rate(params.rate_hz)
     dt = 1.0 / rate
-    if not (math.isfinite(airspeed_m_s) and airspeed_m_s > 0):
-        raise DesignError(f"airspeed: expected a number > 0, got {airspeed_m_s!r} (at zero airspeed the "
-                          "aerodynamic lag states are not stabilisable)")
+    check_airspeed(airspeed_m_s)
     if isinstance(model, NamedStateSpace):
         ss, config_hash = model, str(model.meta.get("config_hash", ""))
     else:
