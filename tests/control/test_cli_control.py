@@ -282,3 +282,26 @@ def test_cost_curves_refuses_zero_airspeed_as_design_does(tmp_path, capsys, conf
     assert "not stabilisable" in reason
     assert f"wingtunnel cost-curves: error: --airspeed-m-s{reason}\n" == cap.err
 
+
+def test_cost_curves_says_why_a_curve_has_no_point(tmp_path, capsys) -> None:
+    """A curve whose every design failed was all nulls, exit 0, no reason (review): now a warning line naming
+    the curve and the first failure, and the curve's 'error' in the JSON (null for a curve with points)."""
+    from wingtunnel.control.cost import cost_point
+    from wingtunnel.errors import DesignError
+    from wingtunnel.model.registry import load_model
+
+    png = tmp_path / "c.png"
+    assert main(["cost-curves", "typical-section", "--airspeed-m-s", "1e-6", "--actuators",
+                 "te_flap,strain_bending", "--points-per-decade", "1", "--plot", str(png), "--json"]) == 0
+    cap = capsys.readouterr()
+    curves = {"+".join(c["actuators"]): c for c in json.loads(cap.out)["curves"]}
+    # the first rho's design on its own, the independent reference for the reason
+    ss = load_model("typical-section").state_space(1e-6)
+    with pytest.raises(DesignError) as first:
+        cost_point(ss, ["te_flap"], 100.0)
+    te = curves["te_flap"]
+    assert te["rho"][0] == 100.0 and set(te["state_cost"]) == {None} and set(te["control_cost"]) == {None}
+    assert te["error"] == f"rho 100: {first.value}"
+    assert cap.err == f"wingtunnel cost-curves: warning: curve te_flap has no point: rho 100: {first.value}\n"
+    for key in ("strain_bending", "te_flap+strain_bending"):
+        assert curves[key]["error"] is None and None not in curves[key]["state_cost"]

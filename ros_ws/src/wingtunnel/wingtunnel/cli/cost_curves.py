@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from wingtunnel.cli._control_args import (
     add_model_arguments,
@@ -90,6 +91,10 @@ def run(args: argparse.Namespace) -> int:
     with named_options("actuators", "sensors"):
         curves = cost_curves(ss, parse_list(args.actuators, "actuators"), rhos, **kw)
         ref = cost_curves(ss, parse_list(args.actuators, "actuators"), rhos) if kw else []
+    for c, what in [*((c, "") for c in curves), *((c, " (LQR reference)") for c in ref)]:
+        if c.error is not None:  # a curve without a point: say why instead of nulls and an empty plot
+            print(f"wingtunnel cost-curves: warning: curve {c.label}{what} has no point: {c.error}",
+                  file=sys.stderr)
     method = (f"LQG, {args.lqg_noise_percent:g} % measurement noise" if kw else "LQR (full state)")
     unit = "" if model.speed_unit == "nondim" else " m/s"
     title = (f"{model.name}: cost curves at U = {u:.4g}{unit}, {args.stopper} stopper, {method}; "

@@ -48,7 +48,8 @@ DEFAULT_RHOS: FloatArray = np.logspace(2, -8, 41)
 
 @dataclass(frozen=True)
 class CostCurve:
-    """One curve: ``state_cost[i]``, ``control_cost[i]`` at ``rho[i]`` (NaN where the design failed)."""
+    """One curve: ``state_cost[i]``, ``control_cost[i]`` at ``rho[i]`` (NaN where the design failed);
+    ``error``: why, when no point of the curve is finite (the first failed design's message), else None."""
 
     actuators: tuple[str, ...]
     rho: FloatArray
@@ -57,6 +58,7 @@ class CostCurve:
     method: str                      # "lqr" or "lqg"
     noise_percent: float | None = None
     sensors: tuple[str, ...] | None = None
+    error: str | None = None
 
     @property
     def label(self) -> str:
@@ -67,7 +69,8 @@ class CostCurve:
             return [None if not math.isfinite(v) else float(v) for v in a]
         return {"actuators": list(self.actuators), "method": self.method, "noise_percent": self.noise_percent,
                 "sensors": None if self.sensors is None else list(self.sensors), "rho": clean(self.rho),
-                "state_cost": clean(self.state_cost), "control_cost": clean(self.control_cost)}
+                "state_cost": clean(self.state_cost), "control_cost": clean(self.control_cost),
+                "error": self.error}
 
 
 def open_loop_state_cost(ss: NamedStateSpace, *, gust_rms: float | None = None) -> float:
@@ -112,7 +115,8 @@ def cost_curve(ss: NamedStateSpace, actuators: Sequence[str],
                rhos: Sequence[float] | FloatArray = DEFAULT_RHOS, *, gust_rms: float | None = None,
                noise_percent: float | None = None,
                sensors: Sequence[str] | None = None, rate_hz: float = 500.0) -> CostCurve:
-    """One cost curve over ``rhos``; points whose design fails its checks are NaN."""
+    """One cost curve over ``rhos``; points whose design fails its checks are NaN (and when every point
+    fails, the curve's ``error`` is the first failure's message)."""
     acts = tuple(check_actuators(ss, actuators))
     if noise_percent is not None:  # user errors first, so that the loop only meets design failures
         sensor_maxima(ss, sensor_outputs(ss, sensors))
@@ -123,15 +127,19 @@ def cost_curve(ss: NamedStateSpace, actuators: Sequence[str],
     if not np.all(np.isfinite(r) & (r > 0)):
         raise DesignError("rho: expected numbers > 0")
     sc, cc = np.full(r.size, np.nan), np.full(r.size, np.nan)
+    first_error: str | None = None
     for i, rho in enumerate(r):
         try:
             sc[i], cc[i] = cost_point(ss, acts, float(rho), gust_rms=gust_rms, noise_percent=noise_percent,
                                       sensors=sensors, rate_hz=rate_hz)
-        except (DesignError, np.linalg.LinAlgError):
-            pass  # this rho fails its checks: NaN
+        except (DesignError, np.linalg.LinAlgError) as exc:  # this rho fails its checks: NaN
+            if first_error is None:
+                first_error = f"rho {rho:g}: {exc}"
+    finite = bool(np.any(np.isfinite(sc) & np.isfinite(cc)))
     return CostCurve(actuators=acts, rho=r, state_cost=sc, control_cost=cc,
                      method="lqr" if noise_percent is None else "lqg", noise_percent=noise_percent,
-                     sensors=None if noise_percent is None else tuple(sensor_outputs(ss, sensors)))
+                     sensors=None if noise_percent is None else tuple(sensor_outputs(ss, sensors)),
+                     error=None if finite else first_error or "no finite cost at any rho")
 
 
 def cost_curves(ss: NamedStateSpace, actuators: Sequence[str] | None = None,
