@@ -209,7 +209,7 @@ def test_stopper_deployed_is_taken_for_a_wing_with_a_stopper() -> None:
         ("--max-airspeed-m-s", "1.71", "--max-airspeed-m-s 1.71: expected a limit above the design airspeed"),
         ("--max-airspeed-m-s", "-1", "--max-airspeed-m-s: expected a number > 0, got -1"),
         ("--gust-airspeed-m-s", "-5", "--gust-airspeed-m-s: expected a number > 0, got -5"),
-        ("--gust-rms-deg", "-1", "--gust-rms-deg: expected a number >= 0"),
+        ("--gust-rms-deg", "-1", "--gust-rms-deg: expected a number > 0 and <= 28.6, got -1"),
         ("--rate-hz", "nan", "--rate-hz: expected a number >= 100 and <= 2000, got nan"),
         ("--sensor-noise", "-1", "--sensor-noise: expected a number > 0, got -1"),
         ("--model-error", "inf", "--model-error: expected a number >= 0, got inf"),
@@ -223,6 +223,18 @@ def test_design_errors_name_the_option_and_the_value_typed(capsys, option, value
     assert main([*TS_DESIGN, option, value]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and needle in err
+
+
+@pytest.mark.parametrize("design", [TS_DESIGN, ["design", "wing-baseline", "--airspeed-m-s", "48",
+                                                 "--actuators", "flap", "--rho", "1e-2"]])
+def test_design_refuses_a_zero_gust_whose_rms_reduction_has_no_open_loop_rms(capsys, design) -> None:
+    """--gust-rms-deg 0 was accepted (>= 0) and ended in a traceback, 'ValueError: math domain error', from
+    20 log10(rms_ol / rms_cl) with rms_ol = 0 (review)."""
+    assert main([*design, "--gust-rms-deg", "0", "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.count("\n") == 1 and "Traceback" not in cap.err
+    assert ("error: --gust-rms-deg: expected a number > 0 and <= 28.6, got 0.0 (the gust response, its RMS "
+            "reduction, needs a gust)") in cap.err
 
 
 def test_design_max_airspeed_above_the_design_airspeed_bounds_the_search(capsys) -> None:
@@ -249,3 +261,47 @@ def test_cost_curves_help_says_what_the_default_airspeed_is(capsys) -> None:
     text = " ".join(capsys.readouterr().out.split())
     assert "design point 1" not in text and "0.99 x the open-loop flutter speed" in text
     assert "--sensors S[,S...] LQG sensors, with --lqg-noise-percent" in text
+
+
+@pytest.mark.parametrize("config", ["wing-baseline", "typical-section"])
+def test_cost_curves_refuses_zero_airspeed_as_design_does(tmp_path, capsys, config) -> None:
+    """cost-curves --airspeed-m-s 0 was accepted (>= 0): every cost null, exit 0 and no reason (the typical
+    section: '1 cost curve' and an empty plot) (review). design_lqg's rule and words, one line."""
+    from wingtunnel.control.design import DesignParameters, design_lqg
+    from wingtunnel.errors import DesignError
+    from wingtunnel.model.registry import load_model
+
+    png = tmp_path / "c.png"
+    assert main(["cost-curves", config, "--airspeed-m-s", "0", "--points-per-decade", "1", "--plot", str(png),
+                 "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.count("\n") == 1 and not png.exists()
+    with pytest.raises(DesignError) as design:  # what design refuses U = 0 with
+        design_lqg(load_model(config), 0.0, DesignParameters(actuators=()))
+    reason = str(design.value).removeprefix("airspeed")
+    assert "not stabilisable" in reason
+    assert f"wingtunnel cost-curves: error: --airspeed-m-s{reason}\n" == cap.err
+
+
+def test_cost_curves_says_why_a_curve_has_no_point(tmp_path, capsys) -> None:
+    """A curve whose every design failed was all nulls, exit 0, no reason (review): now a warning line naming
+    the curve and the first failure, and the curve's 'error' in the JSON (null for a curve with points)."""
+    from wingtunnel.control.cost import cost_point
+    from wingtunnel.errors import DesignError
+    from wingtunnel.model.registry import load_model
+
+    png = tmp_path / "c.png"
+    assert main(["cost-curves", "typical-section", "--airspeed-m-s", "1e-6", "--actuators",
+                 "te_flap,strain_bending", "--points-per-decade", "1", "--plot", str(png), "--json"]) == 0
+    cap = capsys.readouterr()
+    curves = {"+".join(c["actuators"]): c for c in json.loads(cap.out)["curves"]}
+    # the first rho's design on its own, the independent reference for the reason
+    ss = load_model("typical-section").state_space(1e-6)
+    with pytest.raises(DesignError) as first:
+        cost_point(ss, ["te_flap"], 100.0)
+    te = curves["te_flap"]
+    assert te["rho"][0] == 100.0 and set(te["state_cost"]) == {None} and set(te["control_cost"]) == {None}
+    assert te["error"] == f"rho 100: {first.value}"
+    assert cap.err == f"wingtunnel cost-curves: warning: curve te_flap has no point: rho 100: {first.value}\n"
+    for key in ("strain_bending", "te_flap+strain_bending"):
+        assert curves[key]["error"] is None and None not in curves[key]["state_cost"]
