@@ -177,6 +177,13 @@ def _stopper_text(s: dict[str, Any]) -> str:
     return text if latency is None else text + f", detection latency {latency:.3f} s"
 
 
+def _tip_text(s: dict[str, Any]) -> str:
+    mx, rms = s["max_tip_displacement_m"], s["rms_tip_displacement_m"]
+    if mx is None or rms is None:
+        return f"  tip displacement: {s.get('tip_note') or 'no tip figure (the plant reported none)'}"
+    return f"  tip displacement: max {mx * 1e3:.3f} mm, rms {rms * 1e3:.3f} mm"
+
+
 def _db(x: float | None) -> str:
     return "n/a" if x is None else f"{x:.1f} dB"
 
@@ -192,6 +199,9 @@ def _suppression_text(sup: dict[str, Any]) -> str:
         def mm(x: float | None) -> str:
             return "n/a" if x is None else f"{x * 1e3:.3f} mm"
         pc = rms["predicted_closed_loop"]
+        if rms["measured"] is None and pc is None and rms["predicted_open_loop"] is None:
+            parts.append(f"{label} n/a")  # the notes say why
+            continue
         pred = f"predicted {mm(pc)} closed / {mm(rms['predicted_open_loop'])} open loop" if pc is not None \
             else f"predicted {mm(rms['predicted_open_loop'])} open loop"
         parts.append(f"{label} {mm(rms['measured'])} ({pred}), reduction {_db(red['measured'])} measured / "
@@ -217,8 +227,7 @@ def format_summary(s: dict[str, Any]) -> str:
     lines = [
         f"session on {s['backend']}: model {s['model']}, {s['duration_s']:.2f} s"
         + (" (interrupted: stopped before its end)" if s.get("interrupted") else ""),
-        f"  tip displacement: max {s['max_tip_displacement_m'] * 1e3:.3f} mm, "
-        f"rms {s['rms_tip_displacement_m'] * 1e3:.3f} mm",
+        _tip_text(s),
         "  stopper: " + _stopper_text(s),
         f"  controller ({c['mode']}): {c['rate_hz']:.1f} Hz, {c['deadline_misses']} deadline misses, "
         f"jitter p99 {c['jitter_p99_us']:.0f} us, latency p99 {c['latency_p99_us']:.0f} us, "

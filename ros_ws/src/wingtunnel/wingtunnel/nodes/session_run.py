@@ -134,6 +134,11 @@ def _first_deploy_cause(stopper: dict[str, Any]) -> str | None:
     return (first.get("cause") if first else stopper.get("cause")) or None
 
 
+def _tip_figure(plant: dict[str, Any], key: str) -> float | None:
+    v = plant.get(key, float("nan"))
+    return None if v is None else float(v)
+
+
 def summarize(
     backend: str,
     cfg: dict[str, Any],
@@ -149,8 +154,11 @@ def summarize(
         "backend": backend,
         "model": cfg["model"],
         "duration_s": float(plant.get("sim_time_s", 0.0)),
-        "max_tip_displacement_m": float(plant.get("max_tip_displacement_m", float("nan"))),
-        "rms_tip_displacement_m": float(plant.get("rms_tip_displacement_m", float("nan"))),
+        # None (no tip laser published) with the plant's reason in tip_note
+        "max_tip_displacement_m": _tip_figure(plant, "max_tip_displacement_m"),
+        "rms_tip_displacement_m": _tip_figure(plant, "rms_tip_displacement_m"),
+        "tip_lasers": (plant.get("window") or {}).get("tip_names"),
+        "tip_note": (plant.get("window") or {}).get("tip_note"),
         "stopper_deployed": deployed,
         "stopper_deployed_at_s": None if deployed_at is None else float(deployed_at),
         "stopper_cause": _first_deploy_cause(stopper) if deployed else None,

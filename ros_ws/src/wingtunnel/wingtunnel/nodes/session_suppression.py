@@ -2,15 +2,18 @@
 
 Measured by the plant node (:mod:`wingtunnel.sim.statistics`) over its statistics window, from
 ``plant_sim.statistics_start_s`` (which :func:`wingtunnel.config.session.node_parameters` derives from
-``suppression.settle_s``) to the end: every laser as published, the tip-displacement figure and the modal
+``suppression.settle_s``) to the end: every laser as published, the tip-displacement figure (every plant step,
+over the plant's own tip lasers: ``tip_names`` of its window, the published lasers named ``tip*``), the modal
 amplitudes at the ``/wing/true_state`` instants, and the fraction of plant steps with an actuator at its limit
 or rate limit. Predicted (:mod:`wingtunnel.control.suppression`): the same quantities from the sampled-data
-loop at the session's airspeed, with the session's gust, lasers, plant step and the gain schedule the
-controller ran (interpolated at that airspeed, stopper stowed). Reductions in dB are against the *predicted*
-open loop, so one session shows what it achieved. ``tolerance_db`` is the 3-sigma statistical scatter of the
-measured RMS for this record length (:func:`~wingtunnel.control.suppression.rms_tolerance_db`). Where the
-prediction does not apply (the airspeed moved in the window, the stopper moved, a gust other than white, an
-open loop with no steady state above flutter) the predicted values are null and ``notes`` says why.
+loop at the session's airspeed, with the session's gust, lasers, the plant's tip lasers, plant step and the
+gain schedule the controller ran (interpolated at that airspeed, stopper stowed). Reductions in dB are against
+the *predicted* open loop, so one session shows what it achieved. ``tolerance_db`` is the 3-sigma statistical
+scatter of the measured RMS for this record length (:func:`~wingtunnel.control.suppression.rms_tolerance_db`),
+over the same tip lasers. Where the prediction does not apply (the airspeed moved in the window, the stopper
+moved, a gust other than white, an open loop with no steady state above flutter) the predicted values are null
+and ``notes`` says why; a session that publishes no tip laser has no tip figure (null, with a note), and a
+tolerance that cannot be computed is null with a note.
 """
 
 from __future__ import annotations
@@ -109,6 +112,13 @@ def suppression_block(
 
             assert airspeed is not None
             design = load_schedule(schedule_path).design_at(airspeed, 0.0)
+    # the tip figure is the plant's: over the lasers it summed (its tip_names); none published, no tip figure
+    tips = list(win.get("tip_names") or [])
+    if not tips:
+        notes.append(win.get("tip_note") or "no tip figure: the plant reported no tip lasers")
+    has_mode1 = "perf_mode1" in (win.get("output_rms") or {})
+    if not has_mode1:
+        notes.append("no mode-1 figure: the model has no perf_mode1 output")
     pair: dict[str, Any] = {}
     tol: dict[str, float | None] = {"tip": None, "mode1": None}
     if usable:
@@ -118,23 +128,31 @@ def suppression_block(
         model = load_node_model(params["plant_sim"]["model"], params["plant_sim"]["model_overrides"])
         sampling = sampling_from_params(params["plant_sim"])
         step = float(params["plant_sim"]["airspeed_step_m_s"])
-        tips = params["plant_sim"]["tip_sensors"] or None
-        pair = predicted_pair(model, airspeed, sampling, design, airspeed_step_m_s=step, tip_sensors=tips)
+        pair = predicted_pair(
+            model, airspeed, sampling, design, airspeed_step_m_s=step, tip_sensors=tips or None
+        )
         for k in ("open_loop_error", "closed_loop_error"):
             if k in pair:
                 notes.append(pair[k])
         span = win.get("span_s") or 0.0
         if span > 0:
             ss = plant_state_space(model, airspeed, step)
-            tip_names = tips or [n for n in win["laser_rms_m"] if n.startswith("tip")]
-            try:
-                tol["tip"] = rms_tolerance_db(ss, sampling, design, [f"laser_{n}" for n in tip_names], span)
-                tol["mode1"] = rms_tolerance_db(ss, sampling, design, ["perf_mode1"], span)
-            except DesignError:
-                pass
+            failed: dict[str, list[str]] = {}
+            mode1_out = ["perf_mode1"] if has_mode1 else []
+            for key, outputs in (("tip", [f"laser_{n}" for n in tips]), ("mode1", mode1_out)):
+                if not outputs:
+                    continue  # no such figure: said above
+                try:
+                    tol[key] = rms_tolerance_db(ss, sampling, design, outputs, span)
+                except DesignError as exc:
+                    failed.setdefault(str(exc), []).append(key)
+            notes.extend(f"tolerance_db ({', '.join(k)}): not computed: {m}" for m, k in failed.items())
+        else:
+            notes.append("tolerance_db: not computed: the window spans no time")
     mode1 = (win.get("output_rms") or {}).get("perf_mode1")
     tip = win.get("tip_rms_m")
     p_open = pair.get("open_loop") or {}
+    tip_pair = pair if tips else {}  # no tip laser measured: no tip figure predicted either
     out: dict[str, Any] = {
         "window_s": [
             win.get("start_s"),
@@ -142,7 +160,7 @@ def suppression_block(
         ],
         "airspeed_m_s": airspeed,
         "controller": "on" if closed else "off",
-        "tip_rms_m": _triple(tip, pair, "tip_rms_m"),
+        "tip_rms_m": _triple(tip, tip_pair, "tip_rms_m"),
         "mode1_rms": _triple(mode1, pair, "mode1_rms"),
         "laser_rms_m": {
             n: {
@@ -153,8 +171,8 @@ def suppression_block(
             for n, m in (win.get("laser_rms_m") or {}).items()
         },
         "tip_reduction_db": {
-            "measured": reduction_db(p_open.get("tip_rms_m"), tip),
-            "predicted": pair.get("tip_reduction_db"),
+            "measured": reduction_db(p_open.get("tip_rms_m"), tip) if tips else None,
+            "predicted": tip_pair.get("tip_reduction_db"),
         },
         "mode1_reduction_db": {
             "measured": reduction_db(p_open.get("mode1_rms"), mode1),

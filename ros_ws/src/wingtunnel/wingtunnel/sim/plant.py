@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,8 +44,9 @@ class PlantOptions:
 
     ``lasers``: sensors to simulate (names without the ``laser_`` prefix; default every ``laser_*`` output of
     the model with default parameters). ``actuators``: limits per model input (default from the names).
-    ``tip_sensors``: sensors whose displacement is summarised as "tip displacement" (default: names
-    starting with ``tip``, else all).
+    ``tip_sensors``: sensors whose displacement is summarised as "tip displacement" (default: the simulated
+    lasers whose names start with ``tip``; none of them: no tip figure, :attr:`PlantSimulator.tip_note`
+    says why).
     """
 
     dt_ns: int = 500_000
@@ -108,7 +110,7 @@ class PlantSimulator:
             if o.tip_sensors is not None
             else [n for n in self.laser_names if n.startswith("tip")]
         )
-        self.tip_names = tips or list(self.laser_names)
+        self.tip_names = tips  # empty: no tip figure (tip_note), rather than other lasers called "tip"
         self._tip_rows = np.array(ss.output_index([f"laser_{n}" for n in self.tip_names]), dtype=int)
         defaults = model_actuator_specs(ss)
         by_name = {a.name: a for a in (o.actuators if o.actuators is not None else defaults)}
@@ -134,7 +136,7 @@ class PlantSimulator:
         self._has_D = self._has_H = False
         self._tip_list = [int(r) for r in self._tip_rows]
         self._laser_list = [int(r) for r in self._laser_rows]
-        self.tip_max_abs_m = 0.0
+        self._tip_max = 0.0
         self._tip_sumsq = 0.0
         self._window_start_ns = 0  # tip statistics of the window (window()) from here on
         self._win_tip_sumsq = 0.0
@@ -225,23 +227,26 @@ class PlantSimulator:
             y += dm.D @ self.actuators.applied
         if self._has_H:
             y += dm.H[:, 0] * self.w
-        ss = 0.0
-        mx = self.tip_max_abs_m
-        yl = y.tolist()  # one conversion instead of a NumPy scalar per row
-        for r in self._tip_list:
-            v = yl[r]
-            ss += v * v
-            if abs(v) > mx:
-                mx = abs(v)
-        self.tip_max_abs_m = mx
-        if self._tip_list:
-            self._tip_sumsq += ss / len(self._tip_list)
-            if self.t_ns >= self._window_start_ns:
-                if self._win_limited0 is None:  # the window's first output counts the step that led to it
-                    a = self.actuators
-                    self._win_limited0 = a.limited_steps - a.last_limited
-                self._win_tip_sumsq += ss / len(self._tip_list)
-                self._win_steps += 1
+        ms = 0.0
+        tips = self._tip_list
+        if tips:
+            ss = 0.0
+            mx = self._tip_max
+            yl = y.tolist()  # one conversion instead of a NumPy scalar per row
+            for r in tips:
+                v = yl[r]
+                ss += v * v
+                if abs(v) > mx:
+                    mx = abs(v)
+            self._tip_max = mx
+            ms = ss / len(tips)
+            self._tip_sumsq += ms
+        if self.t_ns >= self._window_start_ns:  # the window counts every step, with a tip laser or not
+            if self._win_limited0 is None:  # the window's first output counts the step that led to it
+                a = self.actuators
+                self._win_limited0 = a.limited_steps - a.last_limited
+            self._win_tip_sumsq += ms
+            self._win_steps += 1
 
     # -- outputs --------------------------------------------------------------------------------------------
     @property
@@ -254,18 +259,39 @@ class PlantSimulator:
         return [s.measure(yl[r]) for r, s in zip(self._laser_list, self.lasers, strict=True)]
 
     @property
-    def tip_rms_m(self) -> float:
-        """RMS over all steps so far (and over the tip sensors) of the tip displacement."""
+    def tip_max_abs_m(self) -> float | None:
+        """Largest absolute tip displacement so far, over the tip sensors (None: no tip sensor, see
+        :attr:`tip_note`)."""
+        return self._tip_max if self._tip_list else None
+
+    @property
+    def tip_rms_m(self) -> float | None:
+        """RMS over all steps so far (and over the tip sensors) of the tip displacement (None: no tip sensor,
+        see :attr:`tip_note`)."""
+        if not self._tip_list:
+            return None
         n = self.steps + 1
         return float(np.sqrt(self._tip_sumsq / n))
 
-    def window(self) -> dict[str, float | int | None]:
-        """Tip RMS (as :attr:`tip_rms_m`) and the fraction of plant steps with an actuator at its limit or
-        rate limit, over the steps from :attr:`window_start_ns` on."""
+    @property
+    def tip_note(self) -> str | None:
+        """Why there is no tip figure (None: there is one, over :attr:`tip_names`)."""
+        if self.tip_names:
+            return None
+        have = ", ".join(self.laser_names) or "none"
+        return (f"no tip figure: no tip laser is published (lasers: {have}; the tip lasers are those named "
+                "tip*, or plant_sim.tip_sensors)")
+
+    def window(self) -> dict[str, Any]:
+        """Tip RMS (as :attr:`tip_rms_m`, over :attr:`tip_names`; None with :attr:`tip_note` when there is
+        no tip sensor) and the fraction of plant steps with an actuator at its limit or rate limit, over the
+        steps from :attr:`window_start_ns` on."""
         n = self._win_steps
         lim0 = self._win_limited0
         return {
-            "tip_rms_m": math.sqrt(self._win_tip_sumsq / n) if n else None,
+            "tip_rms_m": math.sqrt(self._win_tip_sumsq / n) if n and self._tip_list else None,
+            "tip_names": list(self.tip_names),
+            "tip_note": self.tip_note,
             "steps": n,
             "limited_fraction": (self.actuators.limited_steps - lim0) / n if n and lim0 is not None else None,
         }
