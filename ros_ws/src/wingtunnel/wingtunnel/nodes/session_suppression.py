@@ -13,7 +13,9 @@ scatter of the measured RMS for this record length (:func:`~wingtunnel.control.s
 over the same tip lasers. Where the prediction does not apply (the airspeed moved in the window, the stopper
 moved, a gust other than white, an open loop with no steady state above flutter) the predicted values are null
 and ``notes`` says why; a session that publishes no tip laser has no tip figure (null, with a note), and a
-tolerance that cannot be computed is null with a note.
+tolerance that cannot be computed is null with a note. A laser's RMS is of its finite readings: each laser
+entry counts them (``samples``) beside the ``out_of_range`` (+/-inf) and ``faulted`` (nan) ones it leaves out
+(``readings`` in all), and a note says when it left any out or had none.
 """
 
 from __future__ import annotations
@@ -63,6 +65,39 @@ def _triple(measured: float | None, pair: dict[str, Any], key: str) -> dict[str,
         "predicted_open_loop": get("open_loop"),
         "predicted_closed_loop": get("closed_loop"),
     }
+
+
+def _reading_counts(win: dict[str, Any], laser: str) -> dict[str, int | None]:
+    """The window's readings of ``laser``: ``samples`` (finite: the measured RMS is of these),
+    ``out_of_range`` (+/-inf), ``faulted`` (nan) and ``readings`` (all three); None where the plant did not
+    count them."""
+    counts = {
+        "samples": (win.get("laser_samples") or {}).get(laser),
+        "out_of_range": (win.get("laser_out_of_range") or {}).get(laser),
+        "faulted": (win.get("laser_faulted") or {}).get(laser),
+    }
+    known = [c for c in counts.values() if c is not None]
+    return {**counts, "readings": sum(known) if len(known) == len(counts) else None}
+
+
+def _readings_note(laser: str, e: dict[str, Any]) -> str | None:
+    """Why a laser's measured RMS leaves readings out, or is missing (None: every reading counted)."""
+    total, good, out, bad = e["readings"], e["samples"], e["out_of_range"], e["faulted"]
+    if total is None:
+        return None if e["measured"] is not None else f"{laser}: the plant did not count its readings"
+    if total == 0:
+        return f"{laser}: no reading in the window: no measured RMS"
+    if good == total:
+        return None
+    if out and bad:
+        what = f"{out} out of range and {bad} faulted (nan) of {total} readings"
+    else:
+        what = f"{out or bad} of {total} readings " + ("out of range" if out else "faulted (nan)")
+    if not good:
+        return f"{laser}: no {'valid' if bad else 'in-range'} reading ({what}): no measured RMS"
+    if bad:
+        return f"{laser}: {what}: its RMS is of the {good} valid ones" + (", an underestimate" if out else "")
+    return f"{laser}: {what}: its RMS is of the {good} in-range ones, an underestimate"
 
 
 def suppression_block(
@@ -167,6 +202,7 @@ def suppression_block(
                 "measured": m,
                 "predicted_open_loop": ((pair.get("open_loop") or {}).get("laser_rms_m") or {}).get(n),
                 "predicted_closed_loop": ((pair.get("closed_loop") or {}).get("laser_rms_m") or {}).get(n),
+                **_reading_counts(win, n),
             }
             for n, m in (win.get("laser_rms_m") or {}).items()
         },
@@ -183,6 +219,7 @@ def suppression_block(
         "command_rms_predicted": (pair.get("closed_loop") or {}).get("command_rms"),
         "notes": notes,
     }
+    out["notes"].extend(filter(None, (_readings_note(n, e) for n, e in out["laser_rms_m"].items())))
     sat = out["saturated_fraction"]
     if sat is not None and sat > 0.01:
         out["notes"].append(

@@ -2,7 +2,8 @@
 
 Running sums over a time window that starts at ``start_ns`` of simulated time (after the start-up
 transient): each laser's displacement *as published* (``range - (min + max) / 2``, noise included; readings
-that are not finite are skipped and counted), and the model's outputs (``perf_mode1`` ... modal amplitudes)
+that are not finite are skipped and counted per laser: ``+/-inf`` out of range, ``nan`` faulted), and the
+model's outputs (``perf_mode1`` ... modal amplitudes)
 at the instants ``/wing/true_state`` is published. Fixed buffers, no allocation per sample.
 """
 
@@ -43,6 +44,8 @@ class WindowStatistics:
         self._centres = [float(c) for c in laser_centres_m]
         self._laser_ss = [0.0] * len(self.laser_names)
         self._laser_n = [0] * len(self.laser_names)
+        self._laser_out = [0] * len(self.laser_names)  # out of range (+/-inf)
+        self._laser_nan = [0] * len(self.laser_names)  # faulted (nan)
         self.invalid_readings = 0
         self.output_names = list(output_names)
         self._rows = np.asarray(output_rows, dtype=int)
@@ -70,6 +73,10 @@ class WindowStatistics:
                 n[i] += 1
             else:
                 self.invalid_readings += 1
+                if r != r:
+                    self._laser_nan[i] += 1
+                else:
+                    self._laser_out[i] += 1
 
     def add_outputs(self, t_ns: int, y: NDArray[np.float64]) -> None:
         """The model outputs at one true-state instant (``y``: the simulator's output vector)."""
@@ -109,7 +116,9 @@ class WindowStatistics:
                 nm: rms(s, k)
                 for nm, s, k in zip(self.laser_names, self._laser_ss, self._laser_n, strict=True)
             },
-            "laser_samples": dict(zip(self.laser_names, self._laser_n, strict=True)),
+            "laser_samples": dict(zip(self.laser_names, self._laser_n, strict=True)),  # the RMS's (finite)
+            "laser_out_of_range": dict(zip(self.laser_names, self._laser_out, strict=True)),
+            "laser_faulted": dict(zip(self.laser_names, self._laser_nan, strict=True)),
             "invalid_readings": self.invalid_readings,
             "output_rms": {
                 nm: rms(float(s), self.output_samples)
