@@ -237,6 +237,17 @@ def test_design_refuses_a_zero_gust_whose_rms_reduction_has_no_open_loop_rms(cap
             "reduction, needs a gust)") in cap.err
 
 
+def test_design_with_a_gust_whose_variance_underflows_says_why_it_has_no_reduction(capsys) -> None:
+    """1e-160 deg is > 0 and passes the option's check, but its variance underflows to 0: the open-loop RMS
+    was 0 and 20 log10(0 / rms_cl) a traceback ('math domain error'). The figure is now null with the
+    reason, as design's other figures that cannot be computed (review)."""
+    assert main(["design", "wing-baseline", "--airspeed-m-s", "48", "--actuators", "flap",
+                 "--gust-rms-deg", "1e-160", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["gust_rms_reduction_db"] is None
+    assert "open-loop RMS of perf_mode1 is zero" in out["gust_error"]
+
+
 def test_design_max_airspeed_above_the_design_airspeed_bounds_the_search(capsys) -> None:
     assert main([*TS_DESIGN, "--max-airspeed-m-s", "2.5", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -209,6 +209,9 @@ def gust_response(model: AeroelasticModel | NamedStateSpace, design: LQGDesign, 
         return max(abs(complex(cm @ np.linalg.solve(np.exp(1j * w * dt) * eye - Am, Bm)[:, 0]))
                    for w in omegas)
 
+    if not rms_ol > 0:  # a gust so small that its variance underflows (1e-160 deg): no reduction to give
+        sigma = design.params.gust_rms_rad if gust_rms is None else gust_rms
+        raise DesignError(f"gust response: the open-loop RMS of {out} is zero (gust RMS {sigma!r} rad)")
     peak_db = 20.0 * math.log10(peak(Phi_p, Gw, cz) / peak(Acl, Bcl, ccl))
     if rms_cl <= 0:
         raise DesignError(f"gust response: closed-loop RMS of {out} is zero")

@@ -280,7 +280,7 @@ class PlantSimulator:
             return None
         have = ", ".join(self.laser_names) or "none"
         return (f"no tip figure: no tip laser is published (lasers: {have}; the tip lasers are those named "
-                "tip*, or plant_sim.tip_sensors)")
+                "tip*)")
 
     def window(self) -> dict[str, Any]:
         """Tip RMS (as :attr:`tip_rms_m`, over :attr:`tip_names`; None with :attr:`tip_note` when there is
