@@ -221,6 +221,26 @@ def test_psd_of_a_late_session_uses_the_lasers_sample_rate_not_their_arrivals():
     assert float(f[-1]) == pytest.approx(fs / 2)
 
 
+def test_psd_peaks_lie_between_the_bins_and_the_resolution_is_stated():
+    """The peaks were the Welch bin centres (0.5 s segments: 1.95 Hz bins at 1 kHz) printed to 7 digits: the
+    wing's mode 1 came out 0.26 Hz (4.6 %) high (review). A 10 s record now gets 1 s segments and each peak
+    is interpolated between its bins; the summary states the bin width. Here a 37.3 Hz sine between two
+    bins, with white noise: closed form 37.3 Hz."""
+    from wingtunnel.report.data import Series, SessionData
+    from wingtunnel.report.figure import tip_response_peaks_hz
+
+    fs, f0, n = 1000.0, 37.3, 10_000
+    rng = np.random.default_rng(3)
+    y = 1e-3 * np.sin(2 * np.pi * f0 * np.arange(n) / fs) + 1e-5 * rng.standard_normal(n)
+    t = np.arange(n) / fs
+    data = SessionData(bag=Path("sine"), laser_displacement_m={"tip_le": Series(t, y)},
+                       laser_sample_rate_hz={"tip_le": fs})
+    peaks, res = tip_response_peaks_hz(data)
+    assert res == pytest.approx(fs / 1024)
+    assert len(peaks) == 1 and abs(peaks[0] - f0) <= 0.1 * res, (peaks, res)
+    assert peaks[0] == round(peaks[0], 2)  # a tenth of a bin, not 7 digits
+
+
 def test_loop_timing_points_are_the_diagnostics_values(failure):
     bag, fig = failure
     t0 = bag[""][0][0]

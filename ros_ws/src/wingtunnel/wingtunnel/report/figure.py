@@ -119,7 +119,11 @@ def tip_psd(data: SessionData, sensor: str) -> tuple[np.ndarray, np.ndarray, str
     fs = _laser_rate_hz(data, sensor, t)
     if y.size < MIN_PSD_SAMPLES or not math.isfinite(fs):
         return None
-    nperseg = int(min(y.size, max(MIN_PSD_SAMPLES, 2 ** int(math.log2(max(fs, 1.0))))))  # ~0.5 s
+    # segments of ~0.5 s (the largest power of 2 below one second of samples), longer for a long record:
+    # at least 8 of them (15 averages with the half overlap); a 1 kHz laser over 10 s gets 1024 (0.98 Hz
+    # bins), over 55 s 4096 (0.24 Hz) instead of 512 (1.95 Hz)
+    short = max(MIN_PSD_SAMPLES, 2 ** int(math.log2(max(fs, 1.0))))
+    nperseg = int(min(y.size, max(short, 2 ** int(math.log2(max(y.size // 8, 1))))))
     f, p = welch(y - y.mean(), fs=fs, nperseg=nperseg, detrend="linear")
     return np.asarray(f), np.asarray(p), label
 
@@ -137,9 +141,28 @@ def tip_peaks_hz(f_hz: np.ndarray, psd: np.ndarray, n: int = 3) -> list[float]:
     strong = logp[idx] >= logp.max() - PEAK_RANGE_DECADES
     idx, prom = idx[strong], props["prominences"][strong]
     if idx.size == 0:
-        return [float(f[int(np.argmax(p))])]
-    order = np.argsort(prom)[::-1][:n]
-    return sorted(float(f[i]) for i in idx[order])
+        idx, order = np.array([int(np.argmax(p))]), np.array([0])
+    else:
+        order = np.argsort(prom)[::-1][:n]
+    df = float(f[1] - f[0])
+    digits = max(0, math.ceil(-math.log10(df / 10.0)))  # a tenth of a bin: what the interpolation resolves
+    return sorted(round(_refined_peak_hz(f, logp, int(i)), digits) for i in idx[order])
+
+
+def psd_resolution_hz(f_hz: np.ndarray) -> float | None:
+    """Bin width of a PSD's frequency grid."""
+    return float(f_hz[1] - f_hz[0]) if f_hz.size > 1 else None
+
+
+def _refined_peak_hz(f: np.ndarray, logp: np.ndarray, i: int) -> float:
+    """The peak at bin ``i`` between the bins, by a parabola through the log power of ``i`` and its two
+    neighbours (a Welch bin is ~1-2 Hz wide: the bin centre alone was up to half a bin off)."""
+    if i <= 0 or i >= f.size - 1:
+        return float(f[i])
+    a, b, c = float(logp[i - 1]), float(logp[i]), float(logp[i + 1])
+    den = a - 2.0 * b + c
+    d = 0.5 * (a - c) / den if den < 0 else 0.0
+    return float(f[i] + max(-0.5, min(0.5, d)) * (f[i + 1] - f[i]))
 
 
 def _summed(curves: list[tuple[str, tuple[np.ndarray, np.ndarray, str]]]) -> tuple[np.ndarray, np.ndarray]:
@@ -161,10 +184,14 @@ def tip_psds(data: SessionData) -> list[tuple[str, tuple[np.ndarray, np.ndarray,
     return out
 
 
-def tip_response_peaks_hz(data: SessionData) -> list[float]:
-    """PSD peaks of the summed tip-sensor PSDs (what the PSD panel marks); empty without laser data."""
+def tip_response_peaks_hz(data: SessionData) -> tuple[list[float], float | None]:
+    """PSD peaks of the summed tip-sensor PSDs (what the PSD panel marks) and the PSD's bin width; empty and
+    None without laser data."""
     curves = tip_psds(data)
-    return tip_peaks_hz(*_summed(curves)) if curves else []
+    if not curves:
+        return [], None
+    f, p = _summed(curves)
+    return tip_peaks_hz(f, p), psd_resolution_hz(f)
 
 
 def _airspeed(ax: Axes, data: SessionData) -> None:
@@ -350,7 +377,9 @@ def _psd(ax: Axes, data: SessionData, model_marks: bool = True) -> None:
                     fontsize=11, color="0.1", fontweight="bold")
     if model_marks:
         _mark_model_modes(ax, data)
-    ax.set_title(f"{PANELS['psd']} ({label}); peaks " + ", ".join(f"{fp:.1f}" for fp in peaks) + " Hz")
+    res = psd_resolution_hz(f0)
+    bins = "" if res is None else f"; bins {res:.2g} Hz"
+    ax.set_title(f"{PANELS['psd']} ({label}{bins}); peaks " + ", ".join(f"{fp:.1f}" for fp in peaks) + " Hz")
     ax.set_xlim(0.0, F_MAX_HZ)
     lo, hi = ax.get_ylim()
     ax.set_ylim(lo, hi * 300.0)  # headroom: peak labels under the model-mode marks

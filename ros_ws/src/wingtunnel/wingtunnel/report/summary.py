@@ -74,5 +74,5 @@ def session_summary(data: SessionData) -> dict[str, Any]:
     out["command_latency_max_us"] = float(lat.max() * 1e6) if lat.size else None
     from wingtunnel.report.figure import tip_response_peaks_hz
 
-    out["tip_psd_peaks_hz"] = tip_response_peaks_hz(data)
+    out["tip_psd_peaks_hz"], out["tip_psd_resolution_hz"] = tip_response_peaks_hz(data)
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
