@@ -88,3 +88,16 @@ def test_window_statistics_count_out_of_range_and_faulted_readings_per_laser() -
     assert s["laser_faulted"] == {"a": 0, "b": 1}
     assert s["invalid_readings"] == 3
     assert math.isclose(s["laser_rms_m"]["a"], math.sqrt((0.01**2 + 0.02**2) / 2), rel_tol=1e-9)
+
+
+def test_a_stopper_deployed_before_the_window_is_said_to_be_deployed_not_moving() -> None:
+    """Above flutter with the controller off the stopper deploys within the first second; the window opens
+    at 2 s with the mass at the leading edge. The note said "the stopper moved in the window" (review)."""
+    v = toy.flutter_speed(toy.make_model()) + 0.5
+    cfg = toy_session(v, controller=False, stopper=True, duration_s=4.0, suppression={"settle_s": 2.0})
+    s = run_session(cfg, "inproc")
+    assert s["stopper_deployed"] and s["stopper_deployed_at_s"] + 0.1 < 2.0, s["stopper_deployed_at_s"]
+    notes = s["suppression"]["notes"]
+    assert ("the stopper was deployed throughout the window: the prediction is for the stowed stopper"
+            in notes), notes
+    assert not any("stopper moved" in n for n in notes), notes

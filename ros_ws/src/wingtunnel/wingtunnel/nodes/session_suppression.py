@@ -129,8 +129,14 @@ def suppression_block(
             f"the airspeed moved in the window ({v_lo:g}...{v_hi:g} m/s): the prediction is for one airspeed"
         )
         usable = False
-    if (win.get("stopper_position_max") or 0.0) > 0.0:
-        notes.append("the stopper moved in the window: the prediction is for the stowed stopper")
+    p_hi = win.get("stopper_position_max") or 0.0
+    if p_hi > 0.0:
+        p_lo = win.get("stopper_position_min")
+        if p_lo is not None and p_lo >= 1.0:  # deployed before the window opened (e.g. at 0.1 s, open loop)
+            notes.append("the stopper was deployed throughout the window: the prediction is for the stowed "
+                         "stopper")
+        else:
+            notes.append("the stopper moved in the window: the prediction is for the stowed stopper")
         usable = False
     if params["plant_sim"]["gust"]["type"] != "white":
         notes.append(

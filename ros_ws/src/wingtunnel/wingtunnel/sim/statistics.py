@@ -57,6 +57,7 @@ class WindowStatistics:
         self.last_ns: int | None = None
         self.airspeed_range_m_s = [math.inf, -math.inf]
         self.stopper_max = 0.0
+        self.stopper_min = math.inf
 
     def add_readings(self, t_ns: int, readings: Sequence[float]) -> None:
         """One sample of every laser (ranges in m, as published)."""
@@ -99,6 +100,8 @@ class WindowStatistics:
             r[1] = airspeed_m_s
         if stopper_position > self.stopper_max:
             self.stopper_max = stopper_position
+        if stopper_position < self.stopper_min:
+            self.stopper_min = stopper_position
 
     def summary(self) -> dict[str, Any]:
         """RMS per laser and per output over the window (None where nothing was summed)."""
@@ -132,4 +135,5 @@ class WindowStatistics:
             if math.isinf(self.airspeed_range_m_s[1])
             else self.airspeed_range_m_s[1],
             "stopper_position_max": self.stopper_max,
+            "stopper_position_min": self.stopper_min if self.stopper_min <= self.stopper_max else None,
         }
