@@ -128,7 +128,9 @@ RUNTIME_TABLES = _runtime_tables()
 
 
 @pytest.mark.parametrize(
-    ("after", "prefix", "fields"), RUNTIME_TABLES, ids=[t[0].strip("#` ") for t in RUNTIME_TABLES]
+    ("after", "prefix", "fields"),
+    RUNTIME_TABLES,
+    ids=[t[0].strip("#` ").split("`")[0] for t in RUNTIME_TABLES],
 )
 def test_runtime_tables_are_the_schemas(after: str, prefix: str, fields: tuple[Field, ...]) -> None:
     """Every docs/runtime.md parameter table has a row per schema key, each with the key's type, default and
