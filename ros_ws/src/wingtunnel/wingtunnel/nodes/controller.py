@@ -66,7 +66,9 @@ PARAMETERS: tuple[Field, ...] = (
     Field("model_overrides", dict, {}, doc="model overrides"),
     Field("schedule_file", str, "", doc="gain-schedule file (empty: design at start)"),
     Field("schedule_airspeeds_m_s", "list", [], ge=0, doc="design airspeeds when designing at start"),
-    Field("gust_rms_rad", float, 0.0017453292519943296, ge=0, doc="design gust: RMS of the gust angle of attack [rad] (its intensity follows, control.weights.gust_intensity)"),
+    Field("gust_rms_rad", float, 0.0017453292519943296, ge=0,
+          doc="design gust: RMS of the gust angle of attack [rad] (its intensity follows, "
+          "control.weights.gust_intensity)"),
     Field(
         "rho",
         "any",
