@@ -70,30 +70,24 @@ def _first_unstable(model: TypicalSectionModel, lo: float, hi: float) -> float:
     return hi
 
 
-def test_steady_flutter_speed_is_eq_2_8() -> None:
+def _eq_2_8_speed() -> float:
     # eq. 2.8 by hand with the appendix A values: roots p^2 become complex when B^2 = 4 A C
     x, R2, mu, wh, CLa, CMa = 0.2, 0.25, 20.0, 0.2, 2 * math.pi, 1.885
     A = 1 - x * x / R2
     qs = np.roots([(CLa * x + CMa) ** 2, -2 * (wh ** 2 + 1) * (CLa * x + CMa) + 4 * A * wh ** 2 * CMa,
                    (wh ** 2 + 1) ** 2 - 4 * A * wh ** 2])
     q = min(r.real for r in qs if r.real > 0)
-    u_eq28 = math.sqrt(q * mu * math.pi * R2)
+    return math.sqrt(q * mu * math.pi * R2)
+
+
+def test_steady_flutter_speed_is_eq_2_8() -> None:
+    u_eq28 = _eq_2_8_speed()
     m = _model()
     assert m.steady_flutter_speed() == pytest.approx(u_eq28, rel=2e-3)
     assert _first_unstable(m, 1.5, 2.5) == pytest.approx(u_eq28, rel=2e-3)
     # the text says 1.90; eq. 2.8 with appendix A gives 1.96 (documented, not tuned)
     assert u_eq28 == pytest.approx(1.964, abs=0.002)
     assert abs(u_eq28 - 1.90) / 1.90 < 0.04
-
-
-def _eq_2_8_speed() -> float:
-    # eq. 2.8 by hand with the appendix A values (as in test_steady_flutter_speed_is_eq_2_8)
-    x, R2, mu, wh, CLa, CMa = 0.2, 0.25, 20.0, 0.2, 2 * math.pi, 1.885
-    A = 1 - x * x / R2
-    qs = np.roots([(CLa * x + CMa) ** 2, -2 * (wh ** 2 + 1) * (CLa * x + CMa) + 4 * A * wh ** 2 * CMa,
-                   (wh ** 2 + 1) ** 2 - 4 * A * wh ** 2])
-    q = min(r.real for r in qs if r.real > 0)
-    return math.sqrt(q * mu * math.pi * R2)
 
 
 @pytest.mark.parametrize("n_speeds,max_speed", [(100, 3.5), (200, 3.5), (400, 3.5), (1000, 3.5),
