@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -79,8 +80,7 @@ def _bisect(model: AeroelasticModel, lo: float, hi: float, which: int, s: float 
     return hi, (g[1] if which == 0 else imag)
 
 
-def _stable_start(model: AeroelasticModel, speeds: FloatArray, s: float | None, rho: float | None
-                  ) -> FloatArray:
+def _stable_start(eigs: Callable[[float], NDArray[np.complex128]], speeds: FloatArray) -> FloatArray:
     """``speeds``, preceded by lower speeds (halving) down to a stable one when its first speed is unstable.
 
     The first row is the sweep's reference: the sign of det(A) that a divergence flips, and the structural
@@ -92,7 +92,7 @@ def _stable_start(model: AeroelasticModel, speeds: FloatArray, s: float | None, 
     u = float(speeds[0])
     lower: list[float] = []
     for _ in range(60):
-        lam = _eigs(model, u, s, rho)
+        lam = eigs(u)
         if float(np.max(lam.real - 1e-9 * (1.0 + np.abs(lam)))) <= 0.0:
             return np.concatenate([lower[::-1], speeds]) if lower else speeds
         u *= 0.5
@@ -132,11 +132,17 @@ def find_instabilities(model: AeroelasticModel, *, max_speed_m_s: float = 150.0,
     the 1-based in-vacuo modes (ordered by frequency at the lowest speed) of the branch that goes unstable
     and of the branch closest to it in frequency at flutter.
     """
-    speeds = _stable_start(model, np.linspace(max_speed_m_s / n_speeds, max_speed_m_s, n_speeds),
-                           stopper_position, air_density_kg_m3)
+    cache: dict[float, NDArray[np.complex128]] = {}
+
+    def eigs(u: float) -> NDArray[np.complex128]:  # each speed once: a refined sweep reuses its rows
+        lam = cache.get(u)
+        if lam is None:
+            lam = cache[u] = _eigs(model, u, stopper_position, air_density_kg_m3)
+        return lam
+
+    speeds = _stable_start(eigs, np.linspace(max_speed_m_s / n_speeds, max_speed_m_s, n_speeds))
     while True:
-        sw = eigen_sweep(model, speeds, stopper_position=stopper_position,
-                         air_density_kg_m3=air_density_kg_m3)
+        sw = eigen_sweep(model, speeds, eigvals=eigs)
         branches = sw.oscillatory_branches()
         lam = sw.eigenvalues
         best = _first_flutter_crossing(lam, branches)

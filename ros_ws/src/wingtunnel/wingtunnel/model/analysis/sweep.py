@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,13 +74,19 @@ def track_eigenvalues(eigs: Sequence[ComplexArray]) -> ComplexArray:
 
 def eigen_sweep(model: AeroelasticModel, speeds: Sequence[float] | FloatArray, *,
                 stopper_position: float | None = None,
-                air_density_kg_m3: float | None = None) -> EigenSweep:
-    """Eigenvalues of ``model.state_space(V).A`` for each speed, tracked into branches."""
+                air_density_kg_m3: float | None = None,
+                eigvals: Callable[[float], ComplexArray] | None = None) -> EigenSweep:
+    """Eigenvalues of ``model.state_space(V).A`` for each speed, tracked into branches.
+
+    ``eigvals(V)``: those eigenvalues, when the caller has them already (a sweep refined around a bracket
+    reuses its rows); else computed here.
+    """
     v = np.asarray(speeds, dtype=float)
-    eigs = []
-    for U in v:
-        ss = _state_space(model, float(U), stopper_position, air_density_kg_m3)
-        eigs.append(np.linalg.eigvals(ss.A).astype(np.complex128))
+    if eigvals is None:
+        def eigvals(U: float) -> ComplexArray:
+            ss = _state_space(model, U, stopper_position, air_density_kg_m3)
+            return np.linalg.eigvals(ss.A).astype(np.complex128)
+    eigs = [eigvals(float(U)) for U in v]
     return EigenSweep(speeds=v, eigenvalues=track_eigenvalues(eigs), speed_unit=model.speed_unit)
 
 
