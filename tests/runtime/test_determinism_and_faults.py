@@ -112,9 +112,13 @@ def test_a_late_plant_tick_delivers_every_sample_stamped_at_its_instant() -> Non
     node = be.create_node(plant_sim.NODE_NAME, parameters=params)
     plant = plant_sim.setup(node, node.declare_parameters(plant_sim.PARAMETERS))
     stamps: list[int] = []
+
+    class Stamps:  # the first laser's publisher: notes each sample's stamp
+        def publish(self, m: Any) -> None:
+            stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
+
     _, frame, ls, var = plant._laser_out[0]
-    plant._laser_out[0] = (lambda m: stamps.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
-                           frame, ls, var)
+    plant._laser_out[0] = (Stamps(), frame, ls, var)
     for t_ms in (1, 2, 6, 7, 7.4, 8):  # tick at 6 ms is 3 periods late; 7.4 ms: early, no sample instant
         be._now = round(t_ms * 1e6)
         plant._on_timer()
@@ -211,7 +215,11 @@ def test_lasers_that_never_deliver_in_a_run_deploy_on_sensor_timeout() -> None:
     left the supervisor unstepped, so no trigger of any kind could fire (found in review: a wing above
     flutter diverged unchecked). The plant's first airspeed (its run has started) now starts it too."""
     be, plant, _, stop = _inproc_nodes()
-    plant._laser_out = [(lambda msg: None, *rest) for _, *rest in plant._laser_out]  # dead from the start
+    class Dead:  # a laser publisher that never delivers
+        def publish(self, msg: Any) -> None:
+            pass
+
+    plant._laser_out = [(Dead(), *rest) for _, *rest in plant._laser_out]  # dead from the start
     be.spin(1_000_000_000)
     s = stop.close()
     assert stop.readings == 0

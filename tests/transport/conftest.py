@@ -5,6 +5,7 @@ import random
 import sys
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -27,3 +28,23 @@ def peer_env(tmp_path: Path) -> Iterator[dict[str, str]]:
         env.pop(key, None)
     env["PYTHONPATH"] = os.pathsep.join([str(HERE), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     yield env
+
+
+@pytest.fixture
+def ros_env(domain_id: int, tmp_path: Any) -> Iterator[dict[str, str]]:
+    """Point this process's (and ROS tools') Cyclone at the same loopback configuration as our peers."""
+    from wingtunnel.transport.cyclone_config import dds_environment, loopback_config
+
+    env = dds_environment(loopback_config(), domain_id, path=tmp_path / "cyclone.xml")
+    keys = ("CYCLONEDDS_URI", "ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION")
+    saved = {k: os.environ.get(k) for k in keys}
+    for k in saved:
+        os.environ[k] = env[k]
+    try:
+        yield env
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v

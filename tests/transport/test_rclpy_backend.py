@@ -3,13 +3,11 @@ skipped elsewhere (CI)."""
 
 from __future__ import annotations
 
-import os
 import random
 import shutil
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -20,31 +18,12 @@ from test_dds_types import SESSION_TYPES, _random_msg
 from wingtunnel.msgs.convert import make
 from wingtunnel.msgs.typestore import serialize
 from wingtunnel.transport import rclpy_available
-from wingtunnel.transport.cyclone_config import dds_environment, loopback_config
 from wingtunnel.transport.port import LATCHED_QOS
 
 pytestmark = [pytest.mark.rclpy,
               pytest.mark.skipif(not rclpy_available(), reason="rclpy does not import (no ROS 2 Jazzy)")]
 
 ROS_TYPES = [t for t in SESSION_TYPES if not t.startswith("rmw_dds_common/")]
-
-
-@pytest.fixture
-def ros_env(domain_id: int, tmp_path: Any) -> Iterator[dict[str, str]]:
-    """Point this process's (and ROS tools') Cyclone at the same loopback configuration as our peers."""
-    env = dds_environment(loopback_config(), domain_id, path=tmp_path / "cyclone.xml")
-    keys = ("CYCLONEDDS_URI", "ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION")
-    saved = {k: os.environ.get(k) for k in keys}
-    for k in saved:
-        os.environ[k] = env[k]
-    try:
-        yield env
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 @pytest.mark.parametrize("typename", ROS_TYPES)

@@ -197,6 +197,11 @@ class _TapNode:
         self.subscribed[topic] = typename
         return self._inner.create_subscription(typename, topic, *args, **kwargs)
 
+    def publish_all(self, items: Any) -> None:
+        # one tapped publish after another, each tapped at its own instant among the outputs it causes
+        for pub, msg in items:
+            pub.publish(msg)
+
     def __getattr__(self, name: str) -> Any:
         return getattr(self._inner, name)
 

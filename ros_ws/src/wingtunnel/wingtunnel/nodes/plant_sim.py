@@ -332,11 +332,8 @@ class PlantSimNode:
             )
             self._laser_frames.append(f"laser_{name}")
         self._laser_var = [ls.spec.noise_std_m**2 for ls in s.lasers]
-        self._laser_out = [
-            (pub.publish, frame, ls, var)
-            for pub, frame, ls, var in zip(self._laser_pubs, self._laser_frames, s.lasers, self._laser_var,
-                                           strict=True)
-        ]
+        self._laser_out = list(zip(self._laser_pubs, self._laser_frames, s.lasers, self._laser_var,
+                                   strict=True))
 
         def pub(topic: str) -> Any:
             spec = tp.topic_spec(topic)
@@ -523,13 +520,15 @@ class PlantSimNode:
         self.timer_stats.end(node.now_ns())
 
     def _publish_sample(self, stamp: int, running: bool = True) -> int:
-        """Publish the lasers and the decimated state topics at one sample instant; returns the count."""
+        """Publish the lasers and the decimated state topics at one sample instant, as one set
+        (``publish_all``: on dds every message is built and serialized before the first leaves, so the set
+        goes out back to back); returns the count."""
         s = self.sim
         readings = s.read_lasers()
         range_msg = mk.range_msg
         # the measuring range is read per sample: a sensor's range may be reconfigured while it runs
-        for (publish, frame, ls, var), r in zip(self._laser_out, readings, strict=True):
-            publish(range_msg(stamp, frame, r, ls.min_range_m, ls.max_range_m, var))
+        out = [(pub, range_msg(stamp, frame, r, ls.min_range_m, ls.max_range_m, var))
+               for (pub, frame, ls, var), r in zip(self._laser_out, readings, strict=True)]
         n_pub = len(readings)
         k = self._tick
         dec = self._dec
@@ -537,25 +536,26 @@ class PlantSimNode:
         if running:
             win.add_readings(s.t_ns, readings)
         if k % dec["/wing/actuators"] == 0:
-            self._pub_act.publish(mk.joint_state(stamp, s.input_names, s.actuators.applied))
+            out.append((self._pub_act, mk.joint_state(stamp, s.input_names, s.actuators.applied)))
             n_pub += 1
         if k % dec["/tunnel/gust"] == 0:
-            self._pub_gust.publish(mk.joint_state(stamp, ("gust_aoa",), (s.w,)))
+            out.append((self._pub_gust, mk.joint_state(stamp, ("gust_aoa",), (s.w,))))
             n_pub += 1
         if k % dec["/wing/true_state"] == 0:
-            self._pub_state.publish(mk.joint_state(stamp, s.state_names, s.x))
+            out.append((self._pub_state, mk.joint_state(stamp, s.state_names, s.x)))
             n_pub += 1
             if running:
                 win.add_outputs(s.t_ns, s.y)
         # no airspeed while holding at t = 0: the tunnel is not running yet; a safety node would otherwise
         # see the profile's airspeed with no controller command yet for as long as the hold lasts
         if k % dec["/tunnel/airspeed"] == 0 and running:
-            self._pub_air.publish(mk.twist_stamped(stamp, s.airspeed_m_s))
+            out.append((self._pub_air, mk.twist_stamped(stamp, s.airspeed_m_s)))
             n_pub += 1
             win.add_condition(s.t_ns, s.airspeed_m_s, s.stopper_position)
         if k % dec["/stopper/state"] == 0:
-            self._pub_stop.publish(mk.joint_state(stamp, ("stopper_position",), (s.stopper_position,)))
+            out.append((self._pub_stop, mk.joint_state(stamp, ("stopper_position",), (s.stopper_position,))))
             n_pub += 1
+        self.node.publish_all(out)
         self._tick = k + 1
         return n_pub
 

@@ -69,7 +69,7 @@ from wingtunnel.msgs.typestore import TYPESTORE, msg_class
 from wingtunnel.transport.cyclone_config import CycloneConfig, default_domain_id, loopback_config
 from wingtunnel.transport.names import dds_service_topics, dds_topic, resolve_name, validate_node_name
 from wingtunnel.transport.params import resolve_parameters
-from wingtunnel.transport.port import RELIABLE_QOS, QoS
+from wingtunnel.transport.port import RELIABLE_QOS, QoS, write_serialized_set
 from wingtunnel.transport.timing import (
     DeadlineLoop,
     PeriodicTimer,
@@ -192,10 +192,16 @@ class DdsPublisher:
 
     def publish(self, msg: Any) -> None:
         """Serialize (CDR, typestore) and write ``msg``."""
+        self.write(self.serialize(msg))
+
+    def serialize(self, msg: Any) -> bytes:
+        """``msg`` as the CDR bytes :meth:`write` sends (padded to 4 bytes)."""
         data = self._serialize(msg)
         rem = len(data) & 3
-        if rem:
-            data += b"\0" * (4 - rem)
+        return data + b"\0" * (4 - rem) if rem else data
+
+    def write(self, data: bytes) -> None:
+        """Write serialized ``data`` (:meth:`serialize`)."""
         ret = ddspy_write(self._ref, data)
         if ret < 0:
             raise RuntimeError(f"DDS write on {self.topic} failed ({ret})")
@@ -352,6 +358,10 @@ class DdsNode:
         self._entities.writers.append(writer.guid.bytes)
         self._backend._publish_discovery()
         return pub
+
+    def publish_all(self, items: Sequence[tuple[Any, Any]]) -> None:
+        """Serialize every message of the set, then write them back to back (:meth:`Node.publish_all`)."""
+        write_serialized_set(items)
 
     def create_subscription(self, typename: str, topic: str, callback: Callable[[Any], None],
                             qos: QoS = RELIABLE_QOS, *, wake: bool = True) -> DdsSubscription:

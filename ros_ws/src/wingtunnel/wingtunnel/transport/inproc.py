@@ -193,6 +193,11 @@ class InprocNode:
         t = self._backend._topic(self._resolve(topic), typename)
         return InprocPublisher(self._backend, t, qos)
 
+    def publish_all(self, items: Sequence[tuple[Any, Any]]) -> None:
+        """Publish the set one message after another (:meth:`Node.publish_all`)."""
+        for pub, msg in items:
+            pub.publish(msg)
+
     def create_subscription(self, typename: str, topic: str, callback: Callable[[Any], None],
                             qos: QoS = RELIABLE_QOS, *, wake: bool = True) -> InprocSubscription:
         # wake: ignored, every sample is delivered at its publishing instant (lockstep)

@@ -28,8 +28,10 @@ __all__ = [
     "Node",
     "Publisher",
     "QoS",
+    "SerializingPublisher",
     "Subscription",
     "Timer",
+    "write_serialized_set",
 ]
 
 
@@ -50,6 +52,22 @@ LATCHED_QOS = QoS(depth=1, reliability="reliable", durability="transient_local")
 
 class Publisher(Protocol):
     def publish(self, msg: Any) -> None: ...
+
+
+class SerializingPublisher(Publisher, Protocol):
+    """A publisher that sends bytes (dds, rclpy): ``publish(msg)`` is ``write(serialize(msg))``."""
+
+    def serialize(self, msg: Any) -> bytes: ...
+
+    def write(self, data: bytes) -> None: ...
+
+
+def write_serialized_set(items: Sequence[tuple[SerializingPublisher, Any]]) -> None:
+    """Serialize every message of ``items``, then write them in order: the set leaves back to back, with no
+    message building between two writes (:meth:`Node.publish_all` on dds and rclpy)."""
+    data = [pub.serialize(msg) for pub, msg in items]
+    for (pub, _), d in zip(items, data, strict=True):
+        pub.write(d)
 
 
 class Subscription(Protocol):
@@ -92,6 +110,13 @@ class Node(Protocol):
         timer or at another subscription's callback (a plant's command, read at its tick). Its samples do not
         wake the process: they are dispatched when it wakes anyway, before the timers and subscriptions that
         run then. A backend may ignore it (rclpy and inproc do: every sample is dispatched on arrival)."""
+        ...
+
+    def publish_all(self, items: Sequence[tuple[Any, Any]]) -> None:
+        """Publish each ``(publisher, message)`` of ``items``, in order, as one set (a plant's sample
+        instant). A backend that serializes may serialize them all before it writes the first (dds, rclpy):
+        the set then leaves back to back, with no message building between two writes (docs/benchmarks.md,
+        twenty-second session); inproc publishes them one after another."""
         ...
 
     def create_timer(self, period_s: float, callback: Callable[[], None], *,

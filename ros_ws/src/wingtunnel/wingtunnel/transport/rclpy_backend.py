@@ -47,7 +47,7 @@ from wingtunnel.transport.params import (
     ros_parameter_value,
     unflatten,
 )
-from wingtunnel.transport.port import RELIABLE_QOS, QoS
+from wingtunnel.transport.port import RELIABLE_QOS, QoS, write_serialized_set
 from wingtunnel.transport.timing import (
     DeadlineLoop,
     PeriodicTimer,
@@ -168,6 +168,15 @@ class RclpyPublisher:
         self._publish_raw(self._serialize(msg))
         self.published += 1
 
+    def serialize(self, msg: Any) -> bytes:
+        """``msg`` as the CDR bytes :meth:`write` publishes."""
+        return self._serialize(msg)
+
+    def write(self, data: bytes) -> None:
+        """Publish serialized ``data`` (:meth:`serialize`)."""
+        self._publish_raw(data)
+        self.published += 1
+
     def get_subscription_count(self) -> int:
         return int(self._pub.get_subscription_count())
 
@@ -259,6 +268,10 @@ class RclpyNode:
     def create_publisher(self, typename: str, topic: str, qos: QoS = RELIABLE_QOS) -> RclpyPublisher:
         pub = self.ros.create_publisher(ros_class(typename), topic, _qos_profile(qos))
         return RclpyPublisher(pub, pub.topic_name, typename)
+
+    def publish_all(self, items: Sequence[tuple[Any, Any]]) -> None:
+        """Serialize every message of the set, then publish them back to back (:meth:`Node.publish_all`)."""
+        write_serialized_set(items)
 
     def create_subscription(self, typename: str, topic: str, callback: Callable[[Any], None],
                             qos: QoS = RELIABLE_QOS, *, wake: bool = True) -> RclpySubscription:
