@@ -80,6 +80,9 @@ def test_quick_json_contract(quick_result: dict) -> None:
             assert _number(loop[f]), (rate, f)
         assert 0.0 <= loop["deadline_miss_fraction"] <= 1.0
         assert loop["periods"] > 0  # the controller loop really ran
+        # a deploy says why and when (the session summary's cause and time)
+        assert (loop["stopper_cause"] is None) == (loop["stopper_deployed_at_s"] is None) == (
+            not loop["stopper_deployed"]), rate
         if rate in ("500_foxglove", "500_secure"):
             continue
         # issue 13: each process's CPU beside its DDS floor (same keys), the recorder included
@@ -109,6 +112,20 @@ def test_quick_json_contract(quick_result: dict) -> None:
 
 @pytest.mark.dds
 @pytest.mark.slow
+def test_the_report_names_a_deploy_and_its_cause(quick_result: dict) -> None:
+    import copy
+
+    from wingtunnel.bench.goals import format_report
+
+    r = copy.deepcopy(quick_result)
+    r["dds_loop"]["1000"].update(stopper_deployed=True, stopper_cause="controller_timeout",
+                                 stopper_deployed_at_s=7.25)
+    lines = [ln for ln in format_report(r).splitlines() if "DEPLOYED" in ln]
+    assert len(lines) == 1 and "controller_timeout" in lines[0] and "7.25 s" in lines[0]
+    assert "DEPLOYED" not in format_report(quick_result) or any(
+        d["stopper_deployed"] for d in quick_result["dds_loop"].values())
+
+
 def test_quick_goal_verdicts_follow_the_issue_bounds(quick_result: dict) -> None:
     r = quick_result
     loop = r["dds_loop"]["1000"]

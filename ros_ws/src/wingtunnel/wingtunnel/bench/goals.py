@@ -139,6 +139,11 @@ def format_report(r: dict[str, Any]) -> str:
             lines.append(f"           foxglove client: {d['foxglove_received']} tip laser samples received, "
                          f"{d['foxglove_missing']} missing; bridge "
                          f"{d['cpu_fraction'].get('foxglove_bridge', 0) * 100:.0f} % of a core")
+        if d.get("stopper_deployed"):
+            at = d.get("stopper_deployed_at_s")
+            lines.append(f"           the stopper DEPLOYED ({d.get('stopper_cause') or 'cause not reported'}"
+                         + (f", at {at:.2f} s" if isinstance(at, (int, float)) else "")
+                         + "): the figures after it are not the nominal session's")
         lines.append(
             f"           transport p50/p99 {d.get('transport_p50_us', 0):.0f}/"
             f"{d.get('transport_p99_us', 0):.0f} us, "
