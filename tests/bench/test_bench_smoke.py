@@ -126,6 +126,8 @@ def test_the_report_names_a_deploy_and_its_cause(quick_result: dict) -> None:
         d["stopper_deployed"] for d in quick_result["dds_loop"].values())
 
 
+@pytest.mark.dds
+@pytest.mark.slow
 def test_quick_goal_verdicts_follow_the_issue_bounds(quick_result: dict) -> None:
     r = quick_result
     loop = r["dds_loop"]["1000"]

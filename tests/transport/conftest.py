@@ -5,7 +5,6 @@ import random
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -31,7 +30,7 @@ def peer_env(tmp_path: Path) -> Iterator[dict[str, str]]:
 
 
 @pytest.fixture
-def ros_env(domain_id: int, tmp_path: Any) -> Iterator[dict[str, str]]:
+def ros_env(domain_id: int, tmp_path: Path) -> Iterator[dict[str, str]]:
     """Point this process's (and ROS tools') Cyclone at the same loopback configuration as our peers."""
     from wingtunnel.transport.cyclone_config import dds_environment, loopback_config
 

@@ -165,8 +165,7 @@ class RclpyPublisher:
         self._serialize = encoder(typename)  # the dds backend's CDR encoder: rclpy publishes the bytes as-is
 
     def publish(self, msg: Any) -> None:
-        self._publish_raw(self._serialize(msg))
-        self.published += 1
+        self.write(self._serialize(msg))
 
     def serialize(self, msg: Any) -> bytes:
         """``msg`` as the CDR bytes :meth:`write` publishes."""
