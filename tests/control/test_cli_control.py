@@ -48,6 +48,22 @@ def test_user_errors_are_one_line(capsys) -> None:
     assert rc == 2 and "needs --out" in capsys.readouterr().err
 
 
+def test_design_airspeed_outside_the_tunnels_range_is_one_line(capsys) -> None:
+    """Above plant_sim's airspeed bound (the session's too) the design is refused up front, one line: at
+    1e9 m/s it had printed scipy's overflow warnings, then blamed the controller rate."""
+    from wingtunnel.nodes.plant_sim import AIRSPEED_M_S
+
+    top = AIRSPEED_M_S.le
+    for text in ("1e9", f"10:{2 * top:g}:3"):
+        rc = main(["design", "typical-section", "--airspeed-m-s", text, "--actuators", "te_flap"])
+        err = capsys.readouterr().err
+        assert rc == 2 and err.count("\n") == 1, err
+        assert f"<= {top:g}" in err and repr(text) in err and "Warning" not in err, err
+    rc = main(["design", "typical-section", "--airspeed-m-s", f"{top:g}", "--actuators", "te_flap"])
+    err = capsys.readouterr().err
+    assert "Warning" not in err and "--airspeed-m-s" not in err, err
+
+
 def test_cost_curves_plot(tmp_path, capsys) -> None:
     png = tmp_path / "c.png"
     rc = main(["cost-curves", "typical-section", "--actuators", "strain_bending,le_flap",

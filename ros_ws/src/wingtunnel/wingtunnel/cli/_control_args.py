@@ -58,8 +58,13 @@ def parse_airspeeds(text: str) -> list[float]:
     except ValueError:
         raise ConfigError(
             f"--airspeed-m-s: expected U or U0:U1:N with U1 > U0 and N >= 2, got {text!r}") from None
-    if not all(math.isfinite(v) and v > 0 for v in vals):
-        raise ConfigError(f"--airspeed-m-s: expected airspeeds > 0, got {text!r}")
+    # the tunnel's range: one bound for design and session
+    from wingtunnel.nodes.plant_sim import AIRSPEED_M_S
+
+    top = AIRSPEED_M_S.le
+    if not all(math.isfinite(v) and v > 0 and (top is None or v <= top) for v in vals):
+        raise ConfigError(f"--airspeed-m-s: expected airspeeds > 0 and <= {top:g} (the tunnel's range, "
+                          f"plant_sim's {AIRSPEED_M_S.name}), got {text!r}")
     return vals
 
 

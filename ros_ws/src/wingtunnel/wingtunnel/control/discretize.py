@@ -84,8 +84,9 @@ def discrete_cost(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, N: Arr
     H[:k, :k] = -F.T
     H[:k, k:] = Qa
     H[k:, k:] = F
-    E = scipy.linalg.expm(H * dt_s)
-    M = E[k:, k:].T @ E[:k, k:]
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is the DesignError below, not warnings
+        E = scipy.linalg.expm(H * dt_s)
+        M = E[k:, k:].T @ E[:k, k:]
     M = 0.5 * (M + M.T)
     if not np.all(np.isfinite(M)):
         raise DesignError("discrete cost: matrix exponential overflowed; is the rate too low for this plant?")
