@@ -48,7 +48,7 @@ def test_user_errors_are_one_line(capsys) -> None:
     assert rc == 2 and "needs --out" in capsys.readouterr().err
 
 
-def test_design_airspeed_outside_the_tunnels_range_is_one_line(capsys) -> None:
+def test_design_airspeed_outside_the_tunnels_range_is_one_line(tmp_path, capsys) -> None:
     """Above plant_sim's airspeed bound (the session's too) the design is refused up front, one line: at
     1e9 m/s it had printed scipy's overflow warnings, then blamed the controller rate."""
     from wingtunnel.nodes.plant_sim import AIRSPEED_M_S
@@ -59,6 +59,10 @@ def test_design_airspeed_outside_the_tunnels_range_is_one_line(capsys) -> None:
         err = capsys.readouterr().err
         assert rc == 2 and err.count("\n") == 1, err
         assert f"<= {top:g}" in err and repr(text) in err and "Warning" not in err, err
+    rc = main(["cost-curves", "typical-section", "--actuators", "te_flap", "--airspeed-m-s", "1e9",
+               "--plot", str(tmp_path / "c.png")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and f"<= {top:g}" in err and "1e+09" in err, err
     rc = main(["design", "typical-section", "--airspeed-m-s", f"{top:g}", "--actuators", "te_flap"])
     err = capsys.readouterr().err
     assert "Warning" not in err and "--airspeed-m-s" not in err, err

@@ -10,8 +10,8 @@ from typing import Any
 
 from wingtunnel.errors import ConfigError, WingtunnelError
 
-__all__ = ["add_model_arguments", "check_stopper", "model_overrides", "named_options", "parse_airspeeds",
-           "parse_list"]
+__all__ = ["add_model_arguments", "check_stopper", "in_tunnel_range", "model_overrides", "named_options",
+           "parse_airspeeds", "parse_list", "tunnel_top_m_s"]
 
 
 def add_model_arguments(p: argparse.ArgumentParser) -> None:
@@ -58,14 +58,23 @@ def parse_airspeeds(text: str) -> list[float]:
     except ValueError:
         raise ConfigError(
             f"--airspeed-m-s: expected U or U0:U1:N with U1 > U0 and N >= 2, got {text!r}") from None
-    # the tunnel's range: one bound for design and session
+    if not all(in_tunnel_range(v) for v in vals):
+        raise ConfigError(f"--airspeed-m-s: expected airspeeds > 0 and <= {tunnel_top_m_s():g} (the tunnel's "
+                          f"range, plant_sim's airspeed_m_s), got {text!r}")
+    return vals
+
+
+def tunnel_top_m_s() -> float:
+    """The highest airspeed a session's tunnel runs (plant_sim's ``airspeed_m_s`` bound): one bound for the
+    design commands and the session."""
     from wingtunnel.nodes.plant_sim import AIRSPEED_M_S
 
-    top = AIRSPEED_M_S.le
-    if not all(math.isfinite(v) and v > 0 and (top is None or v <= top) for v in vals):
-        raise ConfigError(f"--airspeed-m-s: expected airspeeds > 0 and <= {top:g} (the tunnel's range, "
-                          f"plant_sim's {AIRSPEED_M_S.name}), got {text!r}")
-    return vals
+    return float(AIRSPEED_M_S.le) if AIRSPEED_M_S.le is not None else math.inf
+
+
+def in_tunnel_range(v: float) -> bool:
+    """``True`` for a finite design airspeed ``0 < v <=`` :func:`tunnel_top_m_s`."""
+    return math.isfinite(v) and 0 < v <= tunnel_top_m_s()
 
 
 def check_stopper(model: Any, stopper: str, airspeed: float) -> None:

@@ -9,9 +9,11 @@ import sys
 from wingtunnel.cli._control_args import (
     add_model_arguments,
     check_stopper,
+    in_tunnel_range,
     model_overrides,
     named_options,
     parse_list,
+    tunnel_top_m_s,
 )
 from wingtunnel.cli._options import number, output_file
 
@@ -58,6 +60,9 @@ def run(args: argparse.Namespace) -> int:
             check_airspeed(args.airspeed_m_s, "--airspeed-m-s")  # the design's rule: U > 0
         except DesignError as exc:
             raise ConfigError(str(exc)) from None
+        if not in_tunnel_range(args.airspeed_m_s):
+            raise ConfigError(f"--airspeed-m-s: expected a number <= {tunnel_top_m_s():g} (the tunnel's "
+                              f"range, plant_sim's airspeed_m_s), got {args.airspeed_m_s:g}")
     number("--lqg-noise-percent", args.lqg_noise_percent, gt=0)
     if args.sensors is not None and args.lqg_noise_percent is None:
         raise ConfigError(f"--sensors {args.sensors}: applies with --lqg-noise-percent only (the LQR curves "
