@@ -40,10 +40,11 @@ setup_secure() {
     fi
     if ! dpkg -s cyclonedds-dev > /dev/null 2>&1; then
         local sudo=""
-        [[ "$(id -u)" != 0 ]] && sudo="sudo"
+        [[ "$(id -u)" != 0 ]] && sudo="sudo -n"  # never a password prompt: without root the tests skip
         echo "wingtunnel: installing Debian's cyclonedds-dev (DDS Security plugins) ..." >&2
         if ! $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q cyclonedds-dev > /dev/null; then
-            echo "wingtunnel: error: could not install cyclonedds-dev with apt-get (root or sudo needed)" >&2
+            echo "wingtunnel: error: could not install cyclonedds-dev with apt-get (root or password-less sudo" \
+                 "needed; or install it yourself: apt-get install cyclonedds-dev)" >&2
             return 1
         fi
     fi

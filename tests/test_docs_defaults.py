@@ -209,11 +209,19 @@ def _code(text: str) -> list[tuple[int, str]]:
     return out
 
 
-COMMAND = re.compile(r"(?<![\w/.-])wingtunnel\s+([a-z][\w-]*)((?:\s+(?![|;&#]|ros2\b)\S+)*)")
+COMMAND = re.compile(r"(?:(?<![\w/.-])(?:\.venv/bin/)?wingtunnel|(?<![\w$])\$W)\s+([a-z][\w-]*)"
+                     r"((?:\s+(?![|;&#]|ros2\b)\S+)*)")
+"""``wingtunnel CMD ...``, also as README's ``$W CMD`` (``W=.venv/bin/wingtunnel``) and as
+``.venv/bin/wingtunnel``."""
 
 
 def _doc_options() -> list[tuple[str, str, str, str]]:
     """(where, command, subcommand, option) of every ``wingtunnel <cmd> ... --opt`` in README.md and docs."""
+    return [o[:4] for o in _doc_options_with_values()]
+
+
+def _doc_options_with_values() -> list[tuple[str, str, str, str, str]]:
+    """As :func:`_doc_options`, each with the token after the option (``--opt=value``'s value; "" if none)."""
     found = []
     for path in (README, *sorted(DOCS.glob("*.md"))):
         for n, code in _code(path.read_text(encoding="utf-8")):
@@ -223,13 +231,16 @@ def _doc_options() -> list[tuple[str, str, str, str]]:
                 toks = m.group(2).split()
                 # the action of bag / security (or a positional, which no subparser has)
                 sub = toks[0] if toks and re.fullmatch(r"[a-z][\w-]*", toks[0]) else ""
-                for tok in toks:
+                for j, tok in enumerate(toks):
                     tok = tok.lstrip("[(")
                     if tok.startswith("#"):
                         break
                     if tok.startswith("--"):
-                        opt = tok.split("=")[0].rstrip(",.)`]|")
-                        found.append((f"{path.name}:{n}", m.group(1), sub, opt))
+                        opt, eq, val = tok.partition("=")
+                        opt = opt.rstrip(",.)`]|")
+                        if not eq:
+                            val = toks[j + 1] if j + 1 < len(toks) else ""
+                        found.append((f"{path.name}:{n}", m.group(1), sub, opt, val.rstrip(",.)`]|")))
     return found
 
 
@@ -261,3 +272,47 @@ def test_doc_commands_are_commands() -> None:
     names = {c for path in (README, *DOCS.glob("*.md")) for _, code in _code(path.read_text(encoding="utf-8"))
              for c in (m.group(1) for m in COMMAND.finditer(code))}
     assert names and not names - set(commands), names - set(commands)
+
+
+def test_runtime_topic_table_subscribers_are_the_nodes_subscriptions() -> None:
+    """docs/runtime.md's topic table left the stopper out of /wing/command, /tunnel/airspeed, /stopper/state
+    and /diagnostics, which it reads (review); its column is now checked against ``SUBSCRIBES``, which
+    tests/bench/test_dds_floor.py checks against the nodes' own subscriptions."""
+    from wingtunnel.msgs.topics import SUBSCRIBES, TOPICS
+
+    rows = _table("runtime.md", "| topic | type | rate | QoS | publisher | subscribers | content |")
+    seen = set()
+    for row in rows:
+        topic, subs = row[0].strip("`"), row[5]
+        if "(service)" in topic or topic == "/clock":  # /clock: every node on simulated time, via its backend
+            continue
+        laser = topic == "/wing/laser/{sensor}"
+        spec = "lasers" if laser else topic
+        nodes = {n for n, topics in SUBSCRIBES.items() if n != "recorder"
+                 and (spec in topics or (laser and "monitored_lasers" in topics))}
+        listed = {s.split("(")[0].strip() for s in subs.split(",")}
+        assert listed == (nodes or {"recorder"}), (topic, subs, nodes)
+        seen.add("/wing/laser/" if laser else topic)
+    assert {t for t in TOPICS if not t.startswith("/wing/laser/") and t != "/clock"} <= seen
+
+
+def test_doc_option_values_are_among_the_options_choices() -> None:
+    """A value a doc example gives an option with fixed choices is one of them: README said ``--backend``
+    takes ``auto`` in its help while the parser refused it (review). Placeholders (``N``, ``DIR``, ``<x>``)
+    are not values."""
+    from wingtunnel.cli.main import build_parser
+
+    commands = _subparsers(build_parser())
+    checked, bad = 0, []
+    for where, cmd, sub, opt, val in _doc_options_with_values():
+        parser = commands.get(cmd)
+        if parser is None:
+            continue
+        action = _subparsers(parser).get(sub, parser)._option_string_actions.get(opt)
+        if action is None or not action.choices or not val or val.startswith(("-", "<", "{", "$", "#")) \
+                or val.isupper():
+            continue
+        checked += 1
+        if not set(val.split("|")) <= set(action.choices):  # "stowed|deployed": each alternative
+            bad.append(f"{where}: wingtunnel {cmd} {opt} {val}: not one of {sorted(action.choices)}")
+    assert checked > 10 and not bad, "\n".join(bad) or checked

@@ -274,3 +274,30 @@ def test_a_validated_session_written_back_to_a_file_validates_again(tmp_path: Pa
     f = tmp_path / "s.yaml"
     f.write_text(yaml.safe_dump(json.loads(json.dumps(cfg))))
     assert load_session(f) == cfg
+
+
+def test_session_backend_option_takes_the_schemas_backends(monkeypatch: pytest.MonkeyPatch) -> None:
+    """--backend's help offered 'auto' (the built-in session's own value) but argparse refused it (review):
+    the option's choices are the session schema's, and auto resolves as the file's auto does."""
+    import argparse
+
+    import wingtunnel.nodes.session_run as session_run
+    from wingtunnel.cli.session import add_arguments, overrides_from_args
+    from wingtunnel.config.session import SESSION_SCHEMA
+    from wingtunnel.transport import rclpy_available
+
+    p = argparse.ArgumentParser()
+    add_arguments(p)
+    action = next(a for a in p._actions if "--backend" in a.option_strings)
+    assert set(action.choices) == set(next(f for f in SESSION_SCHEMA if f.name == "backend").choices)
+    ran: list[str] = []
+
+    def fake_run(cfg: object, backend: str, **kw: object) -> dict:
+        ran.append(backend)
+        raise SystemExit(0)
+
+    monkeypatch.setattr(session_run, "run_session", fake_run)
+    with pytest.raises(SystemExit):
+        main(["session", "--backend", "auto", "--duration-s", "1", "--no-bag"])
+    assert ran == ["rclpy" if rclpy_available() else "dds"]
+    assert load_session(None, overrides_from_args(p.parse_args(["--backend", "auto"])))["backend"] == "auto"

@@ -16,7 +16,7 @@ from typing import Any
 import pytest
 import yaml
 
-from wingtunnel.config.schema import validate
+from wingtunnel.config.schema import Field, validate
 from wingtunnel.config.session import load_session, node_parameters
 from wingtunnel.nodes import controller, plant_sim, stopper
 from wingtunnel.nodes.session_run import model_sensor_names
@@ -112,3 +112,25 @@ def test_default_session_parameters_on_real_rclpy_nodes(domain_id: int, tmp_path
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+
+
+def test_values_given_as_text_read_exponents_as_a_session_file_does() -> None:
+    """``replay --param``, the node runner's ``-p`` and list/dict parameters passed as ROS strings used plain
+    ``yaml.safe_load``, which reads ``1e-3`` as the string ``'1e-3'`` (YAML 1.1); the session files' loader
+    reads a float (review). ``-p`` with bad YAML was a traceback; now one line naming the key."""
+    import argparse
+
+    from wingtunnel.cli.replay import _param
+    from wingtunnel.errors import WingtunnelError
+    from wingtunnel.transport.runner import _parse_value
+
+    assert yaml.safe_load("1e-3") == "1e-3"  # what the old path returned
+    assert _param("stopper.displacement_limit_m=3e-2") == ("stopper", "displacement_limit_m", 0.03)
+    assert _parse_value("airspeed.airspeed_m_s", "2.2e1") == 22.0
+    fields = (Field("limits", "list", [1.0]), Field("table", "dict", None))
+    out = parse_yaml_fields(fields, {"limits": "[1e-3, 2]", "table": "{a: 5e2}"})
+    assert out == {"limits": [0.001, 2], "table": {"a": 500.0}}
+    with pytest.raises(WingtunnelError, match=r"--param k: not a YAML value .*'\[1,'"):
+        _parse_value("k", "[1,")
+    with pytest.raises(argparse.ArgumentTypeError, match="not a YAML value"):
+        _param("stopper.x=[1,")

@@ -1,6 +1,6 @@
 """Real-time loops on dds: the default session (plant_sim, controller, stopper as three processes on
 loopback Cyclone DDS) at a controller rate, run by the session machinery itself
-(:func:`wingtunnel.nodes.session_run.run_session`), without a bag recorder.
+(:func:`wingtunnel.nodes.session_run.run_session`), with the session's bag recorder unless ``record=False``.
 
 Each node process is started as ``python -m wingtunnel.bench.node_probe`` instead of ``wingtunnel node``
 (same arguments, same node code and process set-up; see :mod:`wingtunnel.bench.node_probe`), so that besides

@@ -12,13 +12,16 @@ HELP = ("replay a bag into fresh stopper/controller nodes and compare their even
 
 def _param(text: str) -> tuple[str, str, object]:
     import yaml
+
+    from wingtunnel.config.schema import yaml_value
+
     try:
         key, value = text.split("=", 1)
         node, name = key.split(".", 1)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected NODE.KEY=VALUE, got {text!r}") from None
     try:
-        return node, name, yaml.safe_load(value)
+        return node, name, yaml_value(value)
     except yaml.YAMLError as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise argparse.ArgumentTypeError(f"{key}: not a YAML value ({first}): {value!r}") from None

@@ -22,7 +22,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--backend",
-        choices=["dds", "inproc", "rclpy"],
+        choices=["auto", "dds", "inproc", "rclpy"],  # the session schema's backend choices (tested)
         default=None,
         help="transport (default: the file's; auto = rclpy where it imports, else dds)",
     )

@@ -24,7 +24,7 @@ import yaml
 
 from wingtunnel.errors import ConfigError
 
-__all__ = ["REQUIRED", "Field", "load_yaml", "validate"]
+__all__ = ["REQUIRED", "Field", "load_yaml", "validate", "yaml_value"]
 
 
 class _Required:
@@ -254,6 +254,13 @@ _Loader.add_implicit_resolver(
                   |\.(?:nan|NaN|NAN))$""", re.X),
     list("-+0123456789."),
 )
+
+
+def yaml_value(text: str) -> Any:
+    """One YAML value given as text (``NODE.KEY=VALUE`` options, ROS parameter strings), read as a session
+    file is read: ``1e-3`` is a float, as in every YAML file wingtunnel loads (plain ``yaml.safe_load``
+    returns the string ``'1e-3'``). Raises ``yaml.YAMLError`` on bad syntax."""
+    return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:

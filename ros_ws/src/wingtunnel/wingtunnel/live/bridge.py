@@ -43,10 +43,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration-s", type=float, default=None, help="stop after this many wall seconds")
     p.add_argument("--realtime-priority", type=int, default=0,
                    help="SCHED_FIFO priority 1..99 where permitted (0: ordinary scheduling); a session gives "
-                        "its bridge one below its recorder's")
+                        "its bridge 10 below its nodes, 5 below its recorder")
     p.add_argument("--receive-priority", type=int, default=0,
                    help="SCHED_FIFO priority of the DDS receive threads, set once they run (0: as the "
-                        "process); a session sets them above its nodes")
+                        "process); a session sets them at its nodes' priority")
     return p
 
 

@@ -118,14 +118,14 @@ def ros_parameter_value(value: Any) -> Any:
 def parse_yaml_fields(schema: Sequence[Field], values: dict[str, Any]) -> dict[str, Any]:
     """``values`` (nested) with every list- or dict-kind field given as text parsed as YAML, at any depth (the
     way :func:`ros_parameter_value` passes values ROS cannot hold)."""
-    import yaml
+    from wingtunnel.config.schema import yaml_value
 
     out = dict(values)
     for f in schema:
         kind = f.kind if isinstance(f.kind, str) else f.kind.__name__
         v = out.get(f.name)
         if kind in ("list", "dict") and isinstance(v, str):
-            out[f.name] = v = yaml.safe_load(v)
+            out[f.name] = v = yaml_value(v)
         if kind == "dict" and f.fields and isinstance(v, dict):
             out[f.name] = parse_yaml_fields(f.fields, v)
     return out

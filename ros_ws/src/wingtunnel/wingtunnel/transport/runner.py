@@ -35,6 +35,7 @@ from typing import Any
 
 import yaml
 
+from wingtunnel.config.schema import yaml_value
 from wingtunnel.errors import WingtunnelError
 from wingtunnel.transport.params import load_ros_params
 
@@ -180,8 +181,13 @@ def run_node(node: str | ModuleType, backend: str = "dds", parameters: Mapping[s
     return result
 
 
-def _parse_value(text: str) -> Any:
-    return yaml.safe_load(text)
+def _parse_value(key: str, text: str) -> Any:
+    """``-p KEY=VALUE``'s value as YAML (as the parameter files are read); a syntax error is one line."""
+    try:
+        return yaml_value(text)
+    except yaml.YAMLError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise WingtunnelError(f"--param {key}: not a YAML value ({first}): {text!r}") from None
 
 
 def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
@@ -236,7 +242,7 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
             key, sep, value = item.partition("=")
             if not sep:
                 raise WingtunnelError(f"--param {item!r}: expected KEY=VALUE")
-            _deep_update(params, unflatten({key: _parse_value(value)}))
+            _deep_update(params, unflatten({key: _parse_value(key, value)}))
         if "use_sim_time" in params:  # a ROS parameter of every node, a backend option here
             args.use_sim_time = bool(params.pop("use_sim_time")) or args.use_sim_time
         summary = run_node(mod, args.backend, parameters=params, duration_s=args.duration_s,
