@@ -1,7 +1,7 @@
 """plant_sim node: the simulated wing in the tunnel (wiring only; the physics is :mod:`wingtunnel.sim`).
 
 Publishes (see :mod:`wingtunnel.msgs.topics`): ``/wing/laser/<sensor>`` Range at the sensor rate (1 kHz),
-``/wing/actuators``, ``/tunnel/gust``, ``/wing/true_state`` (1 kHz), ``/tunnel/airspeed``, ``/stopper/state``
+``/wing/actuators``, ``/tunnel/gust``, ``/wing/true_state`` (200 Hz), ``/tunnel/airspeed``, ``/stopper/state``
 (100 Hz), ``/clock`` when ``publish_clock``, ``/diagnostics`` (1 Hz). Subscribes ``/wing/command``,
 ``/stopper/command`` (latched), ``/tunnel/speed_request``.
 

@@ -89,8 +89,9 @@ class GrowthTrigger:
 
     (``ratio_during_warmup: false`` waives the baseline ratio until the slow window holds ``baseline_s`` of
     history: a response diverging since the start of monitoring keeps pace with its own short past, so it is
-    caught only by the displacement limit; the waiver catches it early but triples the false alarms near the
-    flutter speed in the first ``baseline_s``, docs/safety.md)
+    caught only by the displacement limit; the waiver catches it early but raised the false alarms near the
+    flutter speed ~2.5x, mostly in the first ``baseline_s``: 10 of 20 runs against 4 at 0.98 U_f,
+    docs/safety.md)
 
     and the trigger fires when it held on at least ``min_sensors`` sensors at once for ``persistence_evals``
     consecutive evaluations (a real flutter mode shows on every tip sensor; an estimator outlier on one
