@@ -11,9 +11,8 @@ HELP = ("replay a bag into fresh stopper/controller nodes and compare their even
 
 
 def _param(text: str) -> tuple[str, str, object]:
-    import yaml
-
     from wingtunnel.config.schema import yaml_value
+    from wingtunnel.errors import ConfigError
 
     try:
         key, value = text.split("=", 1)
@@ -21,10 +20,9 @@ def _param(text: str) -> tuple[str, str, object]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected NODE.KEY=VALUE, got {text!r}") from None
     try:
-        return node, name, yaml_value(value)
-    except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise argparse.ArgumentTypeError(f"{key}: not a YAML value ({first}): {value!r}") from None
+        return node, name, yaml_value(value, key)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -256,11 +256,18 @@ _Loader.add_implicit_resolver(
 )
 
 
-def yaml_value(text: str) -> Any:
+def yaml_value(text: str, what: str | None = None) -> Any:
     """One YAML value given as text (``NODE.KEY=VALUE`` options, ROS parameter strings), read as a session
     file is read: ``1e-3`` is a float, as in every YAML file wingtunnel loads (plain ``yaml.safe_load``
-    returns the string ``'1e-3'``). Raises ``yaml.YAMLError`` on bad syntax."""
-    return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass
+    returns the string ``'1e-3'``). Bad syntax: a one-line :class:`ConfigError` naming ``what``, or the
+    ``yaml.YAMLError`` itself when ``what`` is ``None``."""
+    try:
+        return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        if what is None:
+            raise
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(f"{what}: not a YAML value ({first}): {text!r}") from None
 
 
 def load_yaml(path: str | Path) -> dict[str, Any]:

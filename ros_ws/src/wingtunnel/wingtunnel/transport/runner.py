@@ -33,8 +33,6 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-import yaml
-
 from wingtunnel.config.schema import yaml_value
 from wingtunnel.errors import WingtunnelError
 from wingtunnel.transport.params import load_ros_params
@@ -183,11 +181,7 @@ def run_node(node: str | ModuleType, backend: str = "dds", parameters: Mapping[s
 
 def _parse_value(key: str, text: str) -> Any:
     """``-p KEY=VALUE``'s value as YAML (as the parameter files are read); a syntax error is one line."""
-    try:
-        return yaml_value(text)
-    except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise WingtunnelError(f"--param {key}: not a YAML value ({first}): {text!r}") from None
+    return yaml_value(text, f"--param {key}")
 
 
 def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
