@@ -21,7 +21,8 @@ REPO = Path(__file__).resolve().parents[2]
 CONTRACT = {
     "controller_step_us": ("p50", "p99", "max"),
     "controller_step_floor_us": ("p50", "p99"),
-    "lockstep_speed_x": ("no_recording", "recording", "numpy_floor", "dlsim", "forced_response"),
+    "lockstep_speed_x": ("no_recording", "recording", "numpy_floor", "numpy_floor_session_rates",
+                         "numpy_floor_with_messages", "dlsim", "forced_response"),
     "design_s": ("ours", "python_control"),
 }
 LOOP_KEYS = ("jitter_p99_us", "deadline_miss_fraction", "latency_p99_us")
@@ -106,6 +107,12 @@ def test_quick_json_contract(quick_result: dict) -> None:
         assert threads["main"] > 0.0, (node, threads)
         assert any(k.startswith("recv") for k in threads), (node, threads)  # Cyclone's receive thread
         assert sum(threads.values()) == pytest.approx(loop["cpu_fraction"][node], abs=0.05), (node, threads)
+    # the lockstep bound: the floor at session rates plus the session's messages alone, timed in the same run
+    ls, info = r["lockstep_speed_x"], r["lockstep_info"]
+    assert ls["numpy_floor_with_messages"] < ls["numpy_floor_session_rates"]
+    assert r["lockstep_ratio_to_floor"]["floor_with_messages"] == pytest.approx(
+        ls["numpy_floor_with_messages"] / ls["numpy_floor_session_rates"])
+    assert info["messages_per_s"] > 5000 and info["deliveries_per_s"] > info["messages_per_s"]
     assert len(r["load_avg_before"]) == 3 and all(_number(x) for x in r["load_avg_before"])
     assert r["quick"] is True
 

@@ -3,12 +3,17 @@
 The floor (``wingtunnel.bench.dds_floor``) must mirror the nodes, or its CPU figure is not their floor: its
 table of subscriptions is checked here against the subscriptions the real nodes make (on inproc, with the
 default session's parameters), its writes against the topic table's publishers and the nodes' rates, and its
-payloads against the sizes of the nodes' own messages.
+payloads against the sizes of the nodes' own messages. The lockstep bound of ``wingtunnel bench``
+(``wingtunnel.bench.lockstep.messages_alone``: the session's messages built and handed out with no node logic)
+is checked against what an inproc session of the same nodes publishes and delivers.
 """
 
 from __future__ import annotations
 
+from collections import Counter
+
 from wingtunnel.bench.dds_floor import floor_plan
+from wingtunnel.bench.lockstep import messages_alone
 from wingtunnel.config.session import load_session, node_parameters
 from wingtunnel.msgs import topics as tp
 from wingtunnel.nodes.models import load_node_model
@@ -68,3 +73,25 @@ def test_floor_writes_the_topic_table_at_the_nodes_rates_with_the_nodes_sizes() 
     assert len(laser) == len(ref) + (-len(ref) % 4)
     true_state = bytes.fromhex(writes["plant_sim"]["/wing/true_state"]["payload"])
     assert all(s.encode() in true_state for s in states)  # every state name, as the plant publishes them
+
+
+def test_lockstep_bound_builds_and_hands_out_what_an_inproc_session_does() -> None:
+    params, sensors, states = _session()
+    params["controller"]["sensors"] = sensors
+    be = InprocBackend()
+    for name in ("plant_sim", "controller", "stopper"):
+        start_node(be, name, None, params[name])
+    readers = {name: len(t.subs) for name, t in be._topics.items()}  # the nodes' subscriptions per topic
+    counter = be.create_node("counter")
+    published: Counter[str] = Counter()
+    for name, t in list(be._topics.items()):
+        counter.create_subscription(t.typename, name, lambda _m, n=name: published.update([n]))
+    be.spin(until_ns=2_000_000_000)
+    bound = messages_alone(states, sensors, params["stopper"]["monitored_sensors"], 500.0, 2.0)
+    periodic = {s.name for s in tp.all_topics(tuple(sensors)) if s.rate_hz > 0 and s.name != "/clock"}
+    assert set(bound["messages"]) == periodic
+    for topic in periodic:
+        n = bound["messages"][topic]
+        assert abs(n - published[topic]) <= 1, (topic, n, published[topic])  # the instants at the ends
+        assert bound["deliveries"][topic] == n * readers.get(topic, 0), topic
+    assert sum(published[t] for t in periodic) > 10000  # 2 s of lasers at 1 kHz, commands, the state topics

@@ -22,54 +22,73 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ROLES", "floor_plan", "run_floor"]
+__all__ = ["ROLES", "floor_plan", "message_builders", "role_topics", "run_floor"]
 
 ROLES = ("plant_sim", "controller", "stopper", "recorder")
+
+
+def message_builders(state_names: Sequence[str], sensors: Sequence[str]) -> dict[str, Callable[[int], Any]]:
+    """``{topic: build(t_ns) -> message}`` for every topic of a session: the nodes' own message builders
+    with values of the session's sizes (the floor's payloads, the lockstep bound's messages)."""
+    import numpy as np
+
+    from wingtunnel.msgs import topics as tp
+    from wingtunnel.nodes import messages as mk
+
+    states = tuple(state_names)
+    command = np.array([1.0, 2.0, 0.01])
+    safety = {f"key_{i:02d}": f"{i * 1.2345:.5g}" for i in range(11)}  # Supervisor.status_values
+    diag = {f"key_{i:02d}": f"{i * 1.2345:.5g}" for i in range(40)}
+    out: dict[str, Callable[[int], Any]] = {}
+    for s in sensors:
+        out[tp.laser_topic(s)] = partial(mk.range_msg, frame_id=f"laser_{s}", range_m=0.1, min_range_m=0.05,
+                                         max_range_m=0.15, variance_m2=1e-10)
+    out["/wing/command"] = partial(mk.joint_state, names=tp.COMMAND_NAMES, position=command)
+    out["/wing/actuators"] = partial(mk.joint_state, names=tp.COMMAND_NAMES, position=command)
+    out["/wing/true_state"] = partial(mk.joint_state, names=states, position=np.full(len(states), 0.001))
+    out["/tunnel/airspeed"] = partial(mk.twist_stamped, linear_x=57.0)
+    out["/tunnel/speed_request"] = partial(mk.twist_stamped, linear_x=20.0)
+    out["/tunnel/gust"] = partial(mk.joint_state, names=("gust_aoa",), position=(0.001,))
+    out["/stopper/state"] = partial(mk.joint_state, names=("stopper_position",), position=(0.0,))
+    out["/stopper/command"] = partial(mk.joint_state, names=("stopper_deploy",), position=(0.0,))
+    out["/safety/state"] = partial(_diagnostics, name="stopper: safety", values=safety, hardware_id="stopper")
+    out["/diagnostics"] = partial(_diagnostics, name="node: loop", values=diag, hardware_id="node")
+    return out
+
+
+def _diagnostics(t_ns: int, name: str, values: Mapping[str, str], hardware_id: str) -> Any:
+    from wingtunnel.nodes import messages as mk
+
+    return mk.diagnostic_array(t_ns, [mk.diagnostic_status(name, values, hardware_id=hardware_id)])
 
 
 def _payloads(state_names: Sequence[str], sensors: Sequence[str]) -> dict[str, bytes]:
     """One CDR payload per topic, built by the nodes' own message builders (same sizes as a session)."""
     from wingtunnel.msgs import topics as tp
     from wingtunnel.msgs.cdr import encoder
-    from wingtunnel.nodes import messages as mk
 
     t = 1_765_000_000_123_456_789
-    msgs: dict[str, Any] = {}
-    for s in sensors:
-        msgs[tp.laser_topic(s)] = mk.range_msg(t, f"laser_{s}", 0.1, 0.05, 0.15, 1e-10)
-    msgs["/wing/command"] = mk.joint_state(t, tp.COMMAND_NAMES, (1.0, 2.0, 0.01))
-    msgs["/wing/actuators"] = mk.joint_state(t, tp.COMMAND_NAMES, (1.0, 2.0, 0.01))
-    msgs["/wing/true_state"] = mk.joint_state(t, tuple(state_names), [0.001] * len(state_names))
-    msgs["/tunnel/airspeed"] = mk.twist_stamped(t, 57.0)
-    msgs["/tunnel/speed_request"] = mk.twist_stamped(t, 20.0)
-    msgs["/tunnel/gust"] = mk.joint_state(t, ("gust_aoa",), (0.001,))
-    msgs["/stopper/state"] = mk.joint_state(t, ("stopper_position",), (0.0,))
-    msgs["/stopper/command"] = mk.joint_state(t, ("stopper_deploy",), (0.0,))
-    values = {f"key_{i:02d}": f"{i * 1.2345:.5g}" for i in range(11)}  # Supervisor.status_values
-    msgs["/safety/state"] = mk.diagnostic_array(
-        t, [mk.diagnostic_status("stopper: safety", values, hardware_id="stopper")])
-    values = {f"key_{i:02d}": f"{i * 1.2345:.5g}" for i in range(40)}
-    msgs["/diagnostics"] = mk.diagnostic_array(t, [mk.diagnostic_status("node: loop", values,
-                                                                         hardware_id="node")])
     out = {}
-    for topic, msg in msgs.items():
-        data = encoder(tp.topic_spec(topic).typename)(msg)
+    for topic, build in message_builders(state_names, sensors).items():
+        data = encoder(tp.topic_spec(topic).typename)(build(t))
         out[topic] = data + b"\0" * (-len(data) % 4)
     return out
 
 
-def floor_plan(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: Sequence[str],
-               controller_rate_hz: float, recorder: bool) -> dict[str, Any]:
-    """What each bare process writes (topic, period, payload) and takes (topics), as JSON-able data."""
+def role_topics(sensors: Sequence[str], tip_sensors: Sequence[str], controller_rate_hz: float,
+                recorder: bool) -> dict[str, dict[str, Any]]:
+    """What each process of a session writes (``writes``: ``(topic, period_ns)``, 0 = on event) and takes
+    (``takes``: topics), from the topic table (publisher and rate; what each node subscribes to,
+    :data:`~wingtunnel.msgs.topics.SUBSCRIBES`)."""
     from wingtunnel.msgs import topics as tp
 
-    payloads = _payloads(state_names, sensors)
     specs = {s.name: s for s in tp.all_topics(tuple(sensors)) if s.name != "/clock"}
-    roles: dict[str, Any] = {}
+    roles: dict[str, dict[str, Any]] = {}
     for role in ROLES:
         if role == "recorder" and not recorder:
             continue
@@ -78,12 +97,25 @@ def floor_plan(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: 
             pub = spec.publisher
             if pub == role or (pub == "*" and role != "recorder"):
                 rate = controller_rate_hz if name == "/wing/command" else spec.rate_hz
-                writes.append({"topic": name, "typename": spec.typename,
-                               "period_ns": round(1e9 / rate) if rate > 0 else 0,
-                               "payload": payloads[name].hex()})
+                writes.append((name, round(1e9 / rate) if rate > 0 else 0))
         takes = tp.subscribed_topics(role, list(sensors), list(tip_sensors))
-        roles[role] = {"writes": writes,
-                       "takes": [{"topic": t, "typename": specs[t].typename} for t in takes]}
+        roles[role] = {"writes": writes, "takes": takes}
+    return roles
+
+
+def floor_plan(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: Sequence[str],
+               controller_rate_hz: float, recorder: bool) -> dict[str, Any]:
+    """What each bare process writes (topic, period, payload) and takes (topics), as JSON-able data."""
+    from wingtunnel.msgs import topics as tp
+
+    payloads = _payloads(state_names, sensors)
+    roles: dict[str, Any] = {}
+    for role, rt in role_topics(sensors, tip_sensors, controller_rate_hz, recorder).items():
+        roles[role] = {
+            "writes": [{"topic": name, "typename": tp.topic_spec(name).typename, "period_ns": period_ns,
+                        "payload": payloads[name].hex()} for name, period_ns in rt["writes"]],
+            "takes": [{"topic": t, "typename": tp.topic_spec(t).typename} for t in rt["takes"]],
+        }
     return {"roles": roles}
 
 

@@ -153,6 +153,7 @@ def format_report(r: dict[str, Any]) -> str:
             f"other real-time processes up to {d.get('foreign_realtime_processes', {}).get('max', 0):.0f}"
         )
     ls = r["lockstep_speed_x"]
+    bound = r.get("lockstep_ratio_to_floor", {}).get("floor_with_messages", 0.0)
     lines += [
         "",
         "lockstep speed [simulated s / wall s]",
@@ -162,6 +163,8 @@ def format_report(r: dict[str, Any]) -> str:
         f"(per CPU second {r['lockstep_info']['recording_cpu_speed_x']:.1f})",
         f"  closed loop, numpy floor     {ls['numpy_floor']:9.1f}   "
         f"(at session rates {ls['numpy_floor_session_rates']:.1f})",
+        f"  + the messages, no logic     {ls.get('numpy_floor_with_messages', 0.0):9.1f}   "
+        f"({bound:.2f} of the floor at session rates: no inproc session can be faster)",
         f"  scipy.signal.dlsim           {ls['dlsim']:9.1f}",
         f"  control.forced_response      {ls['forced_response']:9.1f}",
         "",

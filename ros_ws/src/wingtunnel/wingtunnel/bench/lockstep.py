@@ -12,15 +12,24 @@ the linear part of the compensator the session's controller uses (no saturation)
 - ``numpy_floor``: a Python loop of ``z = Acl z + Bcl w[k]`` with preallocated NumPy outputs;
 - ``numpy_floor_session_rates``: a Python loop doing the arithmetic the session does per controller period
   (plant steps at 2 kHz, laser outputs at 1 kHz, one compensator update), still without messages;
+- ``numpy_floor_with_messages``: that loop's time plus the time of building the session's messages alone
+  and handing each to a reader per node that subscribes to it (:func:`messages_alone`: no node logic, no
+  transport, the garbage collector off). Every inproc session does at least this much (the same messages
+  to within one per topic at the run's ends, ``tests/bench/test_dds_floor.py``), so this is an upper bound
+  on its lockstep speed with the design's in-process messages (rosbags dataclasses built by the nodes' own
+  builders) and no other cost at all;
 - ``dlsim``: ``scipy.signal.dlsim((Acl, Bcl, Ccl, 0, dt), w)``;
 - ``forced_response``: python-control ``forced_response(ss(Acl, Bcl, Ccl, 0, dt), T, w)``.
 """
 
 from __future__ import annotations
 
+import gc
+import math
 import shutil
 import time
 import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +37,7 @@ import numpy as np
 
 from wingtunnel.bench.common import AIRSPEED_M_S, Fixture, log
 
-__all__ = ["bench_lockstep", "closed_loop_system"]
+__all__ = ["bench_lockstep", "closed_loop_system", "messages_alone"]
 
 
 def _session_speed(fx: Fixture, duration_s: float, rate_hz: float, bag: Path | None) -> dict[str, float]:
@@ -132,6 +141,86 @@ def _floor_session_rates(fx: Fixture, rate_hz: float, w: np.ndarray) -> float:
     return time.perf_counter() - t0
 
 
+def _reader(typename: str) -> Callable[[Any], None]:
+    """What any subscriber of ``typename`` reads of each message at least: the stamp and the payload."""
+    sink = [0.0]
+    if typename == "sensor_msgs/msg/Range":
+        def read(msg: Any) -> None:
+            st = msg.header.stamp
+            sink[0] = st.sec + st.nanosec + msg.range
+    elif typename == "sensor_msgs/msg/JointState":
+        def read(msg: Any) -> None:
+            st = msg.header.stamp
+            sink[0] = st.sec + st.nanosec + len(msg.name) + msg.position[0]
+    elif typename == "geometry_msgs/msg/TwistStamped":
+        def read(msg: Any) -> None:
+            st = msg.header.stamp
+            sink[0] = st.sec + st.nanosec + msg.twist.linear.x
+    else:
+        def read(msg: Any) -> None:
+            sink[0] = len(msg.status)
+    return read
+
+
+def messages_alone(state_names: Sequence[str], sensors: Sequence[str], tip_sensors: Sequence[str],
+                   rate_hz: float, horizon_s: float) -> dict[str, Any]:
+    """Build the messages an inproc session without recording publishes over ``horizon_s`` (every periodic
+    topic at its rate, with the nodes' own builders: :func:`wingtunnel.bench.dds_floor.message_builders`)
+    and hand each to a reader per node that subscribes to it (:func:`~wingtunnel.bench.dds_floor.role_topics`,
+    from the topic table); no node logic, no transport.
+
+    Returns
+    -------
+    dict
+        ``wall_s`` (the loop's wall time), ``messages`` and ``deliveries`` (``{topic: count}``).
+    """
+    from wingtunnel.bench.dds_floor import message_builders, role_topics
+    from wingtunnel.msgs import topics as tp
+
+    roles = role_topics(sensors, tip_sensors, rate_hz, recorder=False)
+    builders = message_builders(state_names, sensors)
+    tick_ns = round(1e9 / tp.TOPICS[tp.LASER_PATTERN].rate_hz)  # the sample instants (1 kHz)
+    takers = [t for rt in roles.values() for t in rt["takes"]]
+    writes = [(t, max(1, round(period / tick_ns))) for rt in roles.values() for t, period in rt["writes"]
+              if period > 0]
+    cycle = math.lcm(*(every for _, every in writes))
+    plan: list[list[tuple[Callable[[int], Any], tuple[Callable[[Any], None], ...]]]] = [
+        [(builders[t], tuple(_reader(tp.topic_spec(t).typename) for _ in range(takers.count(t))))
+         for t, every in writes if k % every == 0]
+        for k in range(cycle)
+    ]
+    n = round(horizon_s * 1e9 / tick_ns)
+    messages = {t: 0 for t, _ in writes}
+    for t, every in writes:
+        messages[t] += (n - 1) // every + 1  # instants 0, every, 2 every, ... below n
+    deliveries = {t: c * takers.count(t) for t, c in messages.items()}
+    gc.collect()
+    gc.disable()  # not even the collector's passes: the bound is what no session can beat
+    try:
+        t0 = time.perf_counter()
+        for k in range(n):
+            t_ns = k * tick_ns
+            for build, readers in plan[k % cycle]:
+                msg = build(t_ns)
+                for read in readers:
+                    read(msg)
+        wall = time.perf_counter() - t0
+    finally:
+        gc.enable()
+    return {"wall_s": wall, "messages": messages, "deliveries": deliveries}
+
+
+def _messages_alone(fx: Fixture, rate_hz: float, horizon_s: float) -> dict[str, Any]:
+    """:func:`messages_alone` for the bench's session (its model, lasers and the stopper's monitored ones)."""
+    from wingtunnel.config.session import node_parameters
+
+    sensors = fx.sensors
+    cfg = fx.session_config("inproc", horizon_s, rate_hz)
+    tips = list(node_parameters(cfg, sensors)["stopper"]["monitored_sensors"]) or sensors
+    states = fx.model.state_space(AIRSPEED_M_S).state_names
+    return messages_alone(states, sensors, tips, rate_hz, horizon_s)
+
+
 def bench_lockstep(fx: Fixture, duration_s: float, rate_hz: float = 500.0) -> dict[str, Any]:
     """Speeds (simulated s per wall s) of the inproc session and of the comparisons on the same horizon."""
     import control
@@ -155,6 +244,7 @@ def bench_lockstep(fx: Fixture, duration_s: float, rate_hz: float = 500.0) -> di
     c1 = time.process_time()
     t_rates = _floor_session_rates(fx, rate_hz, w)
     c2 = time.process_time()
+    msgs = _messages_alone(fx, rate_hz, N * dt)
     tvec = np.arange(N) * dt
     t0 = time.perf_counter()
     signal.dlsim((Acl, Bcl, Ccl, np.zeros((Ccl.shape[0], 1)), dt), w[:, None], t=tvec)
@@ -171,6 +261,7 @@ def bench_lockstep(fx: Fixture, duration_s: float, rate_hz: float = 500.0) -> di
         "recording": rec["speed_x"],
         "numpy_floor": horizon / t_floor,
         "numpy_floor_session_rates": horizon / t_rates,
+        "numpy_floor_with_messages": horizon / (t_rates + msgs["wall_s"]),
         "dlsim": horizon / t_dlsim,
         "forced_response": horizon / t_fr,
     }
@@ -182,6 +273,9 @@ def bench_lockstep(fx: Fixture, duration_s: float, rate_hz: float = 500.0) -> di
         "steps": int(N),
         "numpy_floor_cpu_speed_x": horizon / max(c1 - c0, 1e-9),
         "numpy_floor_session_rates_cpu_speed_x": horizon / max(c2 - c1, 1e-9),
+        "messages_alone_ms_per_s": msgs["wall_s"] / horizon * 1e3,
+        "messages_per_s": sum(msgs["messages"].values()) / horizon,
+        "deliveries_per_s": sum(msgs["deliveries"].values()) / horizon,
         "no_recording_cpu_speed_x": no_rec["cpu_speed_x"],
         "recording_cpu_speed_x": rec["cpu_speed_x"],
         "no_recording_setup_s": no_rec["setup_s"],
@@ -192,4 +286,9 @@ def bench_lockstep(fx: Fixture, duration_s: float, rate_hz: float = 500.0) -> di
     log("closed loop alone: numpy {numpy_floor:.0f}x, numpy at session rates "
         "{numpy_floor_session_rates:.0f}x, dlsim {dlsim:.0f}x, "
         "forced_response {forced_response:.0f}x".format(**out))
+    log("numpy at session rates plus the session's messages alone (no node logic): "
+        f"{out['numpy_floor_with_messages']:.0f}x "
+        f"({out['numpy_floor_with_messages'] / out['numpy_floor_session_rates']:.2f} of the floor at session "
+        f"rates; {info['messages_per_s']:.0f} messages and {info['deliveries_per_s']:.0f} deliveries per "
+        f"simulated s, {info['messages_alone_ms_per_s']:.1f} ms)")
     return {"lockstep_speed_x": out, "lockstep_info": info}

@@ -126,8 +126,11 @@ def run_bench(quick: bool = False, *, dds: bool = True) -> dict[str, Any]:
     ls = result.get("lockstep_speed_x", {})
     floor = ls.get("numpy_floor_session_rates")
     if floor:
+        # floor_with_messages: what a session with no node logic at all would reach (the goals' upper bound)
         result["lockstep_ratio_to_floor"] = {k: ls[k] / floor for k in ("no_recording", "recording")
                                              if k in ls}
+        if "numpy_floor_with_messages" in ls:
+            result["lockstep_ratio_to_floor"]["floor_with_messages"] = ls["numpy_floor_with_messages"] / floor
     result["load_avg_after"] = load_avg()
     result["machine_cpu_share"] = share.shares()
     result["wall_s"] = time.monotonic() - t0
