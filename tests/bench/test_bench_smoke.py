@@ -80,6 +80,9 @@ def test_quick_json_contract(quick_result: dict) -> None:
         for f in LOOP_KEYS:
             assert _number(loop[f]), (rate, f)
         assert 0.0 <= loop["deadline_miss_fraction"] <= 1.0
+        # the machine's CPU from the tasks' own times holds at least the nodes' (each ran the session through)
+        assert loop["machine_busy_cores"] * loop["session_wall_s"] >= 0.8 * loop["duration_s"] * sum(
+            loop["cpu_fraction"].values()), rate
         assert loop["periods"] > 0  # the controller loop really ran
         # a deploy says why and when (the session summary's cause and time)
         assert (loop["stopper_cause"] is None) == (loop["stopper_deployed_at_s"] is None) == (
@@ -113,6 +116,7 @@ def test_quick_json_contract(quick_result: dict) -> None:
     assert r["lockstep_ratio_to_floor"]["floor_with_messages"] == pytest.approx(
         ls["numpy_floor_with_messages"] / ls["numpy_floor_session_rates"])
     assert info["messages_per_s"] > 5000 and info["deliveries_per_s"] > info["messages_per_s"]
+    assert 0.0 < r["machine_busy_cores"] <= 1.05 * psutil.cpu_count()
     assert len(r["load_avg_before"]) == 3 and all(_number(x) for x in r["load_avg_before"])
     assert r["quick"] is True
 

@@ -34,18 +34,34 @@ def load_avg() -> list[float]:
 
 
 class CpuShare:
-    """Machine-wide CPU time shares between construction and :meth:`shares` (psutil.cpu_times).
+    """Machine-wide CPU between construction and :meth:`shares` / :meth:`busy_cores`.
 
-    ``steal`` is the time the hypervisor ran something else on our virtual CPUs: no scheduling priority inside
-    the guest protects a real-time loop from it.
+    :meth:`shares` are ``/proc/stat``'s (psutil.cpu_times). Without ``CONFIG_VIRT_CPU_ACCOUNTING`` the kernel
+    charges each scheduler tick (250 Hz on the bench's VM) whole to what runs at that instant, so a loop
+    woken on the same millisecond grid reads fully busy or fully idle depending on its phase: a 1 kHz loop
+    using 0.32 core read 1.00, 0.00 and 0.97 core in three runs (docs/benchmarks.md, "Twenty-fourth
+    session"). Its user/system/idle split is no measure of a session's CPU; ``steal`` is read from the
+    hypervisor's steal clock (paravirt steal time) and accumulates, so it is not sampled the same way: it is
+    the time the hypervisor ran something else on our virtual CPUs, which no priority inside the guest
+    protects a real-time loop from.
+
+    :meth:`busy_cores` is the machine's CPU from the tasks' own run times, which the scheduler keeps to the
+    nanosecond: this process and the children it reaped (``os.times``), every other process alive at both
+    ends (its difference) and every one started since (its whole time). Only a process that is not ours and
+    both started and ended in between is not counted.
     """
 
     def __init__(self) -> None:
         import psutil
 
         self._t0 = psutil.cpu_times()
+        self._wall0 = time.monotonic()
+        self._unix0 = time.time()
+        self._own0 = _own_and_reaped_cpu_s()
+        self._tasks0 = _task_cpu_s()
 
     def shares(self) -> dict[str, float]:
+        """``/proc/stat``'s shares (tick samples: see the class docstring)."""
         import psutil
 
         t1 = psutil.cpu_times()
@@ -53,6 +69,39 @@ class CpuShare:
         total = sum(d.values()) or 1.0
         keep = ("user", "system", "idle", "iowait", "steal", "nice")
         return {k: round(d[k] / total, 4) for k in keep if k in d}
+
+    def busy_cores(self) -> float:
+        """Cores busy on average since construction, from the tasks' own CPU times."""
+        wall = max(time.monotonic() - self._wall0, 1e-9)
+        cpu = _own_and_reaped_cpu_s() - self._own0
+        for pid, (created, cpu_s) in _task_cpu_s().items():
+            was = self._tasks0.get(pid)
+            if was is not None and was[0] == created:
+                cpu += cpu_s - was[1]
+            elif created >= self._unix0 - 0.01:  # started since (create times are in 10 ms ticks)
+                cpu += cpu_s
+        return round(cpu / wall, 4)
+
+
+def _own_and_reaped_cpu_s() -> float:
+    """This process's CPU seconds and those of the descendants it has waited for."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def _task_cpu_s() -> dict[int, tuple[float, float]]:
+    """``{pid: (create time, CPU seconds)}`` of every other process (psutil; unreadable ones are left out)."""
+    import psutil
+
+    me = os.getpid()
+    out: dict[int, tuple[float, float]] = {}
+    for proc in psutil.process_iter(["pid", "create_time", "cpu_times"]):
+        info = proc.info
+        ct = info.get("cpu_times")
+        if info["pid"] == me or ct is None or info.get("create_time") is None:
+            continue
+        out[int(info["pid"])] = (float(info["create_time"]), float(ct.user + ct.system))
+    return out
 
 
 class ForeignRealtime:

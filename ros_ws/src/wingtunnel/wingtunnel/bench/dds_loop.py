@@ -148,6 +148,7 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
             os.environ[PROBE_DIR_ENV] = old_env
     wall = time.monotonic() - t0
     cpu_share = share.shares()
+    busy_cores = share.busy_cores()
     probes: dict[str, dict[str, Any]] = {}
     for f in sorted(probe_dir.glob("*.probe.json")):
         d = json.loads(f.read_text(encoding="utf-8"))
@@ -213,7 +214,8 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
         "session_wall_s": wall,
         "load_avg_before": load0,
         "load_avg_after": load_avg(),
-        "machine_cpu_share": cpu_share,
+        "machine_cpu_share": cpu_share,  # /proc/stat tick samples: steal is sound, the rest aliased
+        "machine_busy_cores": busy_cores,  # from the tasks' own CPU times, session start-up included
         "foreign_realtime_processes": foreign.summary(),
     }
     out["realtime_priority"] = int(cfg["dds"]["realtime_priority"])
@@ -258,6 +260,7 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
     log(f"dds {rate_hz:g} Hz, {duration_s:g} s (SCHED_FIFO {out['realtime_priority']}): "
         f"jitter p99 {out['jitter_p99_us']:.0f} us, misses "
         f"{misses}/{periods}, latency p99 {out['latency_p99_us']:.0f} us (wall {wall:.1f} s, load "
-        f"{out['load_avg_after'][0]}, steal {cpu_share.get('steal', 0.0) * 100:.0f} %, other real-time "
-        f"processes up to {out['foreign_realtime_processes']['max']:.0f})")
+        f"{out['load_avg_after'][0]}, machine {busy_cores:.2f} cores busy, "
+        f"steal {cpu_share.get('steal', 0.0) * 100:.0f} %, other real-time processes up to "
+        f"{out['foreign_realtime_processes']['max']:.0f})")
     return out

@@ -103,6 +103,8 @@ def format_report(r: dict[str, Any]) -> str:
         f"wingtunnel bench ({'quick' if r['quick'] else 'full'}) on {m['cpu_model']}, {m['cpus']} CPUs, "
         f"{m['memory_gb']} GB, Linux {m['kernel']}, Python {m['python']}, numpy {m['numpy']}",
         f"load average before {r['load_avg_before']}, after {r['load_avg_after']}; machine CPU over the run: "
+        f"{r.get('machine_busy_cores', float('nan')):.2f} cores busy (the tasks' own times); /proc/stat's "
+        "tick samples (aliased with the loops, steal excepted): "
         + ", ".join(f"{k} {v * 100:.0f} %" for k, v in r.get("machine_cpu_share", {}).items()),
         "",
     ]
@@ -149,6 +151,7 @@ def format_report(r: dict[str, Any]) -> str:
             f"{d.get('transport_p99_us', 0):.0f} us, "
             f"controller tick exec p50/p99 {d.get('controller_exec_p50_us', 0):.0f}/"
             f"{d['controller_exec_p99_us']:.0f} us, "
+            f"machine {d.get('machine_busy_cores', float('nan')):.2f} cores busy, "
             f"steal {d['machine_cpu_share'].get('steal', 0) * 100:.0f} %, load {d['load_avg_after'][0]}, "
             f"other real-time processes up to {d.get('foreign_realtime_processes', {}).get('max', 0):.0f}"
         )

@@ -133,6 +133,7 @@ def run_bench(quick: bool = False, *, dds: bool = True) -> dict[str, Any]:
             result["lockstep_ratio_to_floor"]["floor_with_messages"] = ls["numpy_floor_with_messages"] / floor
     result["load_avg_after"] = load_avg()
     result["machine_cpu_share"] = share.shares()
+    result["machine_busy_cores"] = share.busy_cores()
     result["wall_s"] = time.monotonic() - t0
     result["goals"] = evaluate(result)
     log(f"done in {result['wall_s']:.0f} s, load average {result['load_avg_after']}")
