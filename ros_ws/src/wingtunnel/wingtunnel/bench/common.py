@@ -56,7 +56,6 @@ class CpuShare:
 
         self._t0 = psutil.cpu_times()
         self._wall0 = time.monotonic()
-        self._unix0 = time.time()
         self._own0 = _own_and_reaped_cpu_s()
         self._tasks0 = _task_cpu_s()
 
@@ -76,10 +75,8 @@ class CpuShare:
         cpu = _own_and_reaped_cpu_s() - self._own0
         for pid, (created, cpu_s) in _task_cpu_s().items():
             was = self._tasks0.get(pid)
-            if was is not None and was[0] == created:
-                cpu += cpu_s - was[1]
-            elif created >= self._unix0 - 0.01:  # started since (create times are in 10 ms ticks)
-                cpu += cpu_s
+            # a pid not there at the start (or reused since: another create time) started since
+            cpu += cpu_s - was[1] if was is not None and was[0] == created else cpu_s
         return round(cpu / wall, 4)
 
 
