@@ -194,6 +194,12 @@ class Fixture:
         ss = self.model.state_space(AIRSPEED_M_S)
         return [n[len("laser_"):] for n in ss.output_names if n.startswith("laser_")]
 
+    def monitored_sensors(self, cfg: dict[str, Any]) -> list[str]:
+        """The lasers the stopper of session ``cfg`` subscribes to (its monitored sensors, else every one)."""
+        from wingtunnel.config.session import node_parameters
+
+        return list(node_parameters(cfg, self.sensors)["stopper"]["monitored_sensors"]) or self.sensors
+
     def _session_overrides(self, backend: str, duration_s: float, rate_hz: float, *,
                            bag_dir: Path | None = None, schedule_file: str = "") -> dict[str, Any]:
         """The default session's file overrides of every bench session: the bench's model, actuators and

@@ -239,12 +239,10 @@ def bench_dds_loop(fx: Fixture, rate_hz: float, duration_s: float, *,
     out["cpu_total_fraction"] = sum(out["cpu_fraction"].values())
     if floor:
         from wingtunnel.bench.dds_floor import floor_fractions, run_floor
-        from wingtunnel.config.session import node_parameters
 
         ss = fx.model.state_space(57.0)
         sensors = fx.sensors
-        # the lasers the session's stopper subscribes to (its monitored sensors)
-        tips = list(node_parameters(cfg, sensors)["stopper"]["monitored_sensors"]) or sensors
+        tips = fx.monitored_sensors(cfg)
         fl: dict[str, Any] = {}
         for attempt in range(2):  # a floor process that failed (its log is in the result) is run once more
             fl = run_floor(ss.state_names, sensors, tips, rate_hz, min(duration_s, 10.0), recorder=record,

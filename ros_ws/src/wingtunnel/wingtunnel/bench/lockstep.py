@@ -212,13 +212,9 @@ def messages_alone(state_names: Sequence[str], sensors: Sequence[str], tip_senso
 
 def _messages_alone(fx: Fixture, rate_hz: float, horizon_s: float) -> dict[str, Any]:
     """:func:`messages_alone` for the bench's session (its model, lasers and the stopper's monitored ones)."""
-    from wingtunnel.config.session import node_parameters
-
-    sensors = fx.sensors
-    cfg = fx.session_config("inproc", horizon_s, rate_hz)
-    tips = list(node_parameters(cfg, sensors)["stopper"]["monitored_sensors"]) or sensors
+    tips = fx.monitored_sensors(fx.session_config("inproc", horizon_s, rate_hz))
     states = fx.model.state_space(AIRSPEED_M_S).state_names
-    return messages_alone(states, sensors, tips, rate_hz, horizon_s)
+    return messages_alone(states, fx.sensors, tips, rate_hz, horizon_s)
 
 
 def bench_lockstep(fx: Fixture, duration_s: float, rate_hz: float = 500.0) -> dict[str, Any]:
